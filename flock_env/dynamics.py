@@ -1,0 +1,306 @@
+"""The BOIDS dynamics: initial states and synchronous frames of B flocks at once.
+
+This is the project's one physics implementation (SPEC sections 2-4). Every
+other part (the observation driver, the Gymnasium envs, the optimisers'
+objective) calls `simulate` or the one-frame functions here.
+
+Shapes and units:
+    X   (B, N, 3) float64  positions in m
+    V   (B, N, 3) float64  velocities in m per frame (V = V'/FR)
+    J   (B, K) or (B, N, K) interaction weights, K = 3 (metric: cohesion,
+        alignment, separation) or 4 (topological: + global cohesion); only
+        their ratios matter
+    r0  (B, N) float64     per-agent separation base radius in m (topological)
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from flock_env import _kernels
+from flock_env.params import FlockParams, MetricParams, TopologicalParams
+
+Array = npt.NDArray[np.float64]
+
+__all__ = [
+    "FrameRun",
+    "initial_state",
+    "metric_step",
+    "simulate",
+    "topological_step",
+]
+
+
+class FrameRun(NamedTuple):
+    """What `simulate` returns.
+
+    Attributes:
+        X: (B, N, 3) positions in m after the last frame.
+        V: (B, N, 3) velocities in m per frame after the last frame.
+        min_nn: (B, n_frames) min over agents of the nearest-neighbour distance in
+            m of the state after each frame. Collision at frame k: min_nn[:, k] < BL.
+        radius: (B, n_frames) max_i |X_i - mean X| in m of the state after each
+            frame. Breaking-up at frame k: radius[:, k] > R_break.
+    """
+
+    X: Array
+    V: Array
+    min_nn: Array
+    radius: Array
+
+
+# ----------------------------------------------------------------------------------
+# Initial conditions (SPEC section 4)
+# ----------------------------------------------------------------------------------
+
+
+def _uniform_ball(n: int, radius: float, rng: np.random.Generator) -> Array:
+    """(n, 3) points uniform in a ball of the given radius in m."""
+    g = rng.standard_normal((n, 3))
+    norms = np.linalg.norm(g, axis=1, keepdims=True)
+    norms[norms == 0.0] = 1.0
+    return g / norms * radius * rng.random((n, 1)) ** (1.0 / 3.0)
+
+
+def _positions(params: FlockParams, rng: np.random.Generator) -> Array:
+    """(N, 3) positions uniform in the ball of volume N/rho, no pair closer than WS.
+
+    Sequential rejection sampling: candidate points are drawn in blocks and each
+    is accepted when it is at least WS from every accepted point.
+    """
+    n, radius, ws = params.n_agents, params.ball_radius, params.wing_span
+    accepted = np.empty((n, 3))
+    count = 0
+    tries = 0
+    max_tries = 1000 * n
+    while count < n:
+        block = _uniform_ball(max(n, 16), radius, rng)
+        for p in block:
+            tries += 1
+            if count == 0 or np.min(np.sum((accepted[:count] - p) ** 2, axis=1)) >= ws * ws:
+                accepted[count] = p
+                count += 1
+                if count == n:
+                    break
+        if tries > max_tries:
+            raise ValueError(
+                f"could not place {n} agents at least wing_span={ws} m apart in a ball of "
+                f"radius {radius:.3f} m (density {params.density} m^-3 is too high)"
+            )
+    return accepted
+
+
+def _unit_rows(a: Array) -> Array:
+    """Each row of `a` divided by its norm; zero rows stay zero."""
+    n = np.linalg.norm(a, axis=-1, keepdims=True)
+    return np.divide(a, n, out=np.zeros_like(a), where=n > 0)
+
+
+def _check_heading(heading: npt.ArrayLike | None, n_flocks: int) -> Array | None:
+    if heading is None:
+        return None
+    h = np.asarray(heading, dtype=np.float64)
+    if h.shape == (3,):
+        h = np.broadcast_to(h, (n_flocks, 3))
+    if h.shape != (n_flocks, 3):
+        raise ValueError(f"heading must have shape (3,) or ({n_flocks}, 3), got {h.shape}")
+    norms = np.linalg.norm(h, axis=1)
+    if not np.all(np.isfinite(h)) or np.any(norms == 0):
+        raise ValueError(f"heading must be finite and non-zero, got {heading!r}")
+    return h / norms[:, None]
+
+
+def initial_state(
+    params: FlockParams,
+    n_flocks: int,
+    rng: np.random.Generator,
+    heading: npt.ArrayLike | None = None,
+) -> tuple[Array, Array] | tuple[Array, Array, Array]:
+    """Draw B = n_flocks initial flocks (SPEC section 4).
+
+    Flock b is drawn entirely before flock b + 1, so one flock drawn from a
+    generator equals flock 0 of a batch drawn from the same generator state.
+    Per flock the draws are, in this order: the positions; a heading uniform on
+    the sphere (always drawn, so fixing `heading` leaves everything else
+    unchanged); the speeds; the heading noise (if `params.heading_noise` > 0);
+    r0 (topological model only).
+
+    Args:
+        params: MetricParams or TopologicalParams.
+        n_flocks: B, the number of flocks.
+        rng: The generator to draw from.
+        heading: None (a uniform heading per flock), or (3,) or (B, 3) directions.
+
+    Returns:
+        (X, V) for the metric model, (X, V, r0) for the topological one, with X, V
+        shaped (B, N, 3) in m and m per frame, and r0 (B, N) in m.
+    """
+    if not isinstance(params, FlockParams):
+        raise TypeError(f"params must be MetricParams or TopologicalParams, got {type(params)}")
+    if int(n_flocks) != n_flocks or n_flocks < 1:
+        raise ValueError(f"n_flocks must be an integer >= 1, got {n_flocks!r}")
+    B, N = int(n_flocks), params.n_agents
+    fixed = _check_heading(heading, B)
+    X = np.empty((B, N, 3))
+    V = np.empty((B, N, 3))
+    r0 = np.empty((B, N))
+    mean, sd = params.speed, params.initial_speed_sd
+    for b in range(B):
+        X[b] = _positions(params, rng)
+        h = _unit_rows(rng.standard_normal((1, 3)))[0]
+        if fixed is not None:
+            h = fixed[b]
+        # Speeds ~ Gaussian(V', (V' - 1)/3) in m/s, redrawn until > 0.
+        speeds = rng.normal(mean, sd, N)
+        while np.any(bad := speeds <= 0):
+            speeds[bad] = rng.normal(mean, sd, int(bad.sum()))
+        dirs = np.broadcast_to(h, (N, 3)).copy()
+        if params.heading_noise > 0:
+            # Small-angle noise: add an isotropic Gaussian tangent to the heading,
+            # of standard deviation heading_noise, and renormalise.
+            g = rng.standard_normal((N, 3)) * params.heading_noise
+            g -= np.outer(g @ h, h)
+            dirs = _unit_rows(dirs + g)
+        V[b] = dirs * (speeds / params.frame_rate)[:, None]
+        if isinstance(params, TopologicalParams):
+            r0[b] = rng.normal(params.R0, params.r0_std, N)
+    if isinstance(params, TopologicalParams):
+        return X, V, r0
+    return X, V
+
+
+# ----------------------------------------------------------------------------------
+# Frames
+# ----------------------------------------------------------------------------------
+
+
+def _check_state(X: npt.ArrayLike, V: npt.ArrayLike) -> tuple[Array, Array]:
+    Xa = np.ascontiguousarray(X, dtype=np.float64)
+    Va = np.ascontiguousarray(V, dtype=np.float64)
+    if Xa.ndim != 3 or Xa.shape[2] != 3 or Xa.shape[1] < 2:
+        raise ValueError(f"X must have shape (B, N, 3) with N >= 2, got {Xa.shape}")
+    if Va.shape != Xa.shape:
+        raise ValueError(f"V must have the shape of X {Xa.shape}, got {Va.shape}")
+    if not (np.all(np.isfinite(Xa)) and np.all(np.isfinite(Va))):
+        raise ValueError("X and V must be finite")
+    return Xa, Va
+
+
+def _check_weights(J: npt.ArrayLike, B: int, N: int, K: int) -> Array:
+    """J as a contiguous (B, N, K) array; (B, K) is shared by all agents."""
+    Ja = np.asarray(J, dtype=np.float64)
+    if Ja.shape == (B, K):
+        Ja = np.broadcast_to(Ja[:, None, :], (B, N, K))
+    elif Ja.shape != (B, N, K):
+        raise ValueError(f"J must have shape ({B}, {K}) or ({B}, {N}, {K}), got {Ja.shape}")
+    if not np.all(np.isfinite(Ja)):
+        raise ValueError("J must be finite (no NaN or inf)")
+    return np.ascontiguousarray(Ja)
+
+
+def _check_r0(r0: npt.ArrayLike | None, B: int, N: int) -> Array:
+    if r0 is None:
+        raise ValueError("the topological model needs r0 shaped (B, N)")
+    r = np.ascontiguousarray(r0, dtype=np.float64)
+    if r.shape != (B, N):
+        raise ValueError(f"r0 must have shape ({B}, {N}), got {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("r0 must be finite")
+    return r
+
+
+def simulate(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    J: npt.ArrayLike,
+    params: FlockParams,
+    n_frames: int,
+    r0: npt.ArrayLike | None = None,
+) -> FrameRun:
+    """Advance B flocks by `n_frames` synchronous frames in compiled code.
+
+    Args:
+        X: (B, N, 3) positions in m.
+        V: (B, N, 3) velocities in m per frame.
+        J: (B, K) or (B, N, K) interaction weights.
+        params: MetricParams or TopologicalParams; chooses the model.
+        n_frames: Frames to run (>= 0).
+        r0: (B, N) per-agent separation radius base in m; topological model only.
+
+    Returns:
+        FrameRun(X, V, min_nn (B, n_frames), radius (B, n_frames)). The inputs are
+        not modified.
+    """
+    Xa, Va = _check_state(X, V)
+    B, N, _ = Xa.shape
+    if int(n_frames) != n_frames or n_frames < 0:
+        raise ValueError(f"n_frames must be an integer >= 0, got {n_frames!r}")
+    n = int(n_frames)
+    min_nn = np.empty((B, n))
+    radius = np.empty((B, n))
+    if isinstance(params, MetricParams):
+        Ja = _check_weights(J, B, N, 3)
+        Xo, Vo = _kernels.run_metric(
+            Xa, Va, Ja, params.R, params.R0, params.eta, n, min_nn, radius
+        )
+    elif isinstance(params, TopologicalParams):
+        Ja = _check_weights(J, B, N, 4)
+        r = _check_r0(r0, B, N)
+        if params.n_c > N - 1:
+            raise ValueError(f"n_c={params.n_c} needs at least n_c + 1 agents, got N={N}")
+        Xo, Vo = _kernels.run_topological(
+            Xa, Va, Ja, r, params.n_c, params.R0, params.nearest_separation, params.eta,
+            n, min_nn, radius,
+        )  # fmt: skip
+    else:
+        raise TypeError(f"params must be MetricParams or TopologicalParams, got {type(params)}")
+    return FrameRun(Xo, Vo, min_nn, radius)
+
+
+def metric_step(
+    X: npt.ArrayLike, V: npt.ArrayLike, J: npt.ArrayLike, params: MetricParams
+) -> tuple[Array, Array]:
+    """One synchronous frame of the metric model (SPEC section 2).
+
+    Args:
+        X: (B, N, 3) positions in m.
+        V: (B, N, 3) velocities in m per frame.
+        J: (B, 3) or (B, N, 3) weights of cohesion, alignment, separation.
+        params: The metric model's parameters.
+
+    Returns:
+        (X, V) after the frame, shaped like the inputs.
+    """
+    if not isinstance(params, MetricParams):
+        raise TypeError(f"metric_step needs MetricParams, got {type(params).__name__}")
+    run = simulate(X, V, J, params, 1)
+    return run.X, run.V
+
+
+def topological_step(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    J: npt.ArrayLike,
+    r0: npt.ArrayLike,
+    params: TopologicalParams,
+) -> tuple[Array, Array]:
+    """One synchronous frame of the topological model (SPEC section 3).
+
+    Args:
+        X: (B, N, 3) positions in m.
+        V: (B, N, 3) velocities in m per frame.
+        J: (B, 4) or (B, N, 4) weights of topological cohesion, alignment,
+            modified separation and global cohesion.
+        r0: (B, N) per-agent separation radius base in m.
+        params: The topological model's parameters.
+
+    Returns:
+        (X, V) after the frame, shaped like the inputs.
+    """
+    if not isinstance(params, TopologicalParams):
+        raise TypeError(f"topological_step needs TopologicalParams, got {type(params).__name__}")
+    run = simulate(X, V, J, params, 1, r0=r0)
+    return run.X, run.V

@@ -1,0 +1,206 @@
+"""Whole observations of B flocks: gamma samples, events and the frames they happened at.
+
+An observation (SPEC section 1) is `params.n_samples` intervals of
+`params.sample_every` frames (80 x 20 = 1600 frames, 8 s) after
+`params.warmup_frames` unobserved frames. At the end of each interval the flock
+is measured: gamma_t(n) for n = 1..n_max (`flock_env.measures`). The flock keeps
+flying after a collision or a breaking-up, so that the frequency of collisions
+FC and gamma of colliding J can both be measured (Table 3 of the paper).
+
+`advance_interval` is the one place where an interval is simulated and
+measured; the observation driver here and the Gymnasium envs both call it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from flock_env import measures
+from flock_env.dynamics import initial_state, simulate
+from flock_env.params import FlockParams, TopologicalParams
+
+Array = npt.NDArray[np.float64]
+
+__all__ = ["Interval", "Observation", "advance_interval", "run_observation"]
+
+
+@dataclass(frozen=True)
+class Interval:
+    """One simulated and measured interval of B flocks.
+
+    Attributes:
+        X: (B, N, 3) positions in m at the end of the interval.
+        V: (B, N, 3) velocities in m per frame at the end of the interval.
+        gamma: (B, n_max) gamma_t(n), n = 1..n_max, at the end; NaN where dropped.
+        collided: (B,) some frame of the interval had a pair closer than BL.
+        broke_up: (B,) some frame had an agent farther than R_break from the centre.
+        collision_frame: (B,) first such frame counted from the interval's start
+            (1..n_frames), -1 where none.
+        breakup_frame: (B,) likewise for breaking-up.
+        min_nn: (B,) smallest nearest-neighbour distance in m over the interval.
+        radius: (B,) largest flock radius in m over the interval.
+    """
+
+    X: Array
+    V: Array
+    gamma: Array
+    collided: npt.NDArray[np.bool_]
+    broke_up: npt.NDArray[np.bool_]
+    collision_frame: npt.NDArray[np.int64]
+    breakup_frame: npt.NDArray[np.int64]
+    min_nn: Array
+    radius: Array
+
+
+def _first_true(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
+    """(B,) 1-based index of the first True along axis 1, -1 where none."""
+    first = np.argmax(mask, axis=1) + 1
+    return np.where(mask.any(axis=1), first, -1).astype(np.int64)
+
+
+def advance_interval(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    J: npt.ArrayLike,
+    params: FlockParams,
+    r0: npt.ArrayLike | None = None,
+    *,
+    n_frames: int | None = None,
+    n_max: int = 10,
+    border: str = "none",
+) -> Interval:
+    """Simulate one interval of B flocks and measure its end.
+
+    Args:
+        X: (B, N, 3) positions in m.
+        V: (B, N, 3) velocities in m per frame.
+        J: (B, K) or (B, N, K) interaction weights.
+        params: The model's parameters.
+        r0: (B, N) separation radius base in m; topological model only.
+        n_frames: Frames in the interval; default `params.sample_every`.
+        n_max: Largest neighbour rank n of gamma_t(n).
+        border: Border method of gamma: "none", "sphere" or "hanisch".
+
+    Returns:
+        The Interval.
+    """
+    frames = params.sample_every if n_frames is None else n_frames
+    run = simulate(X, V, J, params, frames, r0=r0)
+    coll = run.min_nn < params.body_length  # SPEC section 5: collision
+    brk = run.radius > params.break_radius  # SPEC section 5: breaking-up
+    gamma = measures.gamma_profile(run.X, run.V, n_max=n_max, border=border)
+    return Interval(
+        X=run.X,
+        V=run.V,
+        gamma=gamma,
+        collided=coll.any(axis=1),
+        broke_up=brk.any(axis=1),
+        collision_frame=_first_true(coll),
+        breakup_frame=_first_true(brk),
+        min_nn=run.min_nn.min(axis=1),
+        radius=run.radius.max(axis=1),
+    )
+
+
+@dataclass(frozen=True)
+class Observation:
+    """The record of one observation of B flocks (B trials).
+
+    Attributes:
+        gamma_t: (B, T, n_max) gamma_t(n) per sample, NaN where dropped.
+        gamma: (B, n_max) the trial's gamma(n): the mean over its valid samples
+            (NaN only if every sample of the trial was dropped).
+        dropped: (B, n_max) number of dropped samples.
+        collided: (B,) at least one collision during the observation.
+        broke_up: (B,) at least one breaking-up during the observation.
+        collision_frame: (B,) first colliding frame counted from the start of the
+            observation (1..T*sample_every), -1 where none.
+        breakup_frame: (B,) likewise for breaking-up.
+        min_nn: (B,) smallest nearest-neighbour distance in m during the observation.
+        X: (B, N, 3) final positions in m.
+        V: (B, N, 3) final velocities in m per frame.
+    """
+
+    gamma_t: Array
+    gamma: Array
+    dropped: npt.NDArray[np.int64]
+    collided: npt.NDArray[np.bool_]
+    broke_up: npt.NDArray[np.bool_]
+    collision_frame: npt.NDArray[np.int64]
+    breakup_frame: npt.NDArray[np.int64]
+    min_nn: Array
+    X: Array
+    V: Array
+
+
+def run_observation(
+    params: FlockParams,
+    J: npt.ArrayLike,
+    n_flocks: int,
+    seed_or_rng: int | np.random.Generator | None,
+    *,
+    heading: npt.ArrayLike | None = None,
+    n_max: int = 10,
+    border: str = "none",
+    state: tuple[Array, ...] | None = None,
+) -> Observation:
+    """Run one observation of B = n_flocks flocks with constant weights J.
+
+    Args:
+        params: MetricParams or TopologicalParams.
+        J: (K,), (B, K) or (B, N, K) interaction weights, held for the observation.
+        n_flocks: B.
+        seed_or_rng: Seed or generator of the initial states (ignored with `state`).
+        heading: Fixed initial heading, (3,) or (B, 3); None draws one per flock.
+        n_max: Largest neighbour rank n of gamma_t(n).
+        border: Border method of gamma: "none", "sphere" or "hanisch".
+        state: A given initial state (X, V) or (X, V, r0) instead of drawing one.
+
+    Returns:
+        The Observation.
+    """
+    if state is None:
+        rng = np.random.default_rng(seed_or_rng)
+        state = initial_state(params, n_flocks, rng, heading=heading)
+    X, V = state[0], state[1]
+    r0 = state[2] if isinstance(params, TopologicalParams) else None
+    B = X.shape[0]
+    Jb = np.asarray(J, dtype=np.float64)
+    if Jb.ndim == 1:
+        Jb = np.broadcast_to(Jb, (B, Jb.shape[0]))
+    if params.warmup_frames > 0:
+        run = simulate(X, V, Jb, params, params.warmup_frames, r0=r0)
+        X, V = run.X, run.V
+    T, every = params.n_samples, params.sample_every
+    gamma_t = np.empty((B, T, n_max))
+    collision = np.full(B, -1, dtype=np.int64)
+    breakup = np.full(B, -1, dtype=np.int64)
+    min_nn = np.full(B, np.inf)
+    for t in range(T):
+        iv = advance_interval(X, V, Jb, params, r0, n_max=n_max, border=border)
+        X, V = iv.X, iv.V
+        gamma_t[:, t] = iv.gamma
+        new = (collision < 0) & iv.collided
+        collision[new] = t * every + iv.collision_frame[new]
+        new = (breakup < 0) & iv.broke_up
+        breakup[new] = t * every + iv.breakup_frame[new]
+        min_nn = np.minimum(min_nn, iv.min_nn)
+    valid = np.isfinite(gamma_t)
+    n_valid = valid.sum(axis=1)
+    total = np.where(valid, gamma_t, 0.0).sum(axis=1)
+    gamma = np.divide(total, n_valid, out=np.full_like(total, np.nan), where=n_valid > 0)
+    return Observation(
+        gamma_t=gamma_t,
+        gamma=gamma,
+        dropped=(T - n_valid).astype(np.int64),
+        collided=collision >= 0,
+        broke_up=breakup >= 0,
+        collision_frame=collision,
+        breakup_frame=breakup,
+        min_nn=min_nn,
+        X=X,
+        V=V,
+    )

@@ -1,0 +1,198 @@
+"""Model parameters: frozen dataclasses with the paper's defaults and units.
+
+`MetricParams` holds Table 1 of Makiguchi & Inoue, `TopologicalParams` Table 5.
+Every length is in metres, every speed the paper quotes in m/s (the simulation
+stores velocities per frame, V = V'/FR, SPEC section 1). Values the paper leaves
+open are parameters with the defaults of SPEC and docs/MODEL.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+P = TypeVar("P", bound="FlockParams")
+
+
+@dataclass(frozen=True)
+class FlockParams:
+    """Parameters shared by both neighbour models.
+
+    Attributes:
+        n_agents: N, the number of agents in a flock.
+        body_length: BL in m. Two agents closer than BL have collided (SPEC section 5).
+        wing_span: WS in m. The minimum pair distance of the initial positions.
+        R0: Separation radius in m (metric model) or mean of the per-agent r0 (topological).
+        speed: Mean cruise speed V' in m/s; the initial speeds are drawn around it.
+        density: rho in m^-3. The initial ball has volume N / rho.
+        eta: Weight of the agent's own heading in the new heading (inertia).
+        frame_rate: FR in frames per second (Hz); one frame lasts 1/FR s.
+        speed_variance: Variance of the initial speeds in (m/s)^2; None means the
+            paper's (V' - 1) / 3.
+        breakup_radius: R_break in m; the flock has broken up when some agent is
+            farther than this from the centre of mass. None means 2 x the initial
+            ball radius (SPEC section 5).
+        heading_noise: Standard deviation in rad of each agent's initial heading
+            about the flock's common heading. 0 means all agents start parallel
+            (SPEC section 4; see docs/MODEL.md).
+        warmup_frames: Frames simulated after the initial state and before the
+            observation starts; nothing is measured or counted during them.
+        sample_every: Frames between two gamma samples (20 frames = 0.1 s).
+        n_samples: T, gamma samples in one observation (80 samples = 8 s).
+    """
+
+    n_agents: int = 100
+    body_length: float = 0.2
+    wing_span: float = 0.4
+    R0: float = 1.09
+    speed: float = 10.10
+    density: float = 0.13
+    eta: float = 2.0
+    frame_rate: float = 200.0
+    speed_variance: float | None = None
+    breakup_radius: float | None = None
+    heading_noise: float = 0.0
+    warmup_frames: int = 0
+    sample_every: int = 20
+    n_samples: int = 80
+
+    #: Number of interaction weights J of this model.
+    n_weights: int = dataclasses.field(default=3, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Check every value and name the one that is wrong."""
+        if not isinstance(self.n_agents, int | _np_int()) or self.n_agents < 2:
+            raise ValueError(f"n_agents must be an integer >= 2, got {self.n_agents!r}")
+        positive = ("body_length", "wing_span", "R0", "speed", "density", "frame_rate")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("eta", "heading_noise"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name in ("speed_variance", "breakup_radius"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be None or a finite number > 0, got {value!r}")
+        for name in ("sample_every", "n_samples"):
+            value = getattr(self, name)
+            if not isinstance(value, int | _np_int()) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if not isinstance(self.warmup_frames, int | _np_int()) or self.warmup_frames < 0:
+            raise ValueError(f"warmup_frames must be an integer >= 0, got {self.warmup_frames!r}")
+        if self.wing_span >= 2 * self.ball_radius:
+            raise ValueError("wing_span must be smaller than the initial ball's diameter")
+
+    # Derived quantities -------------------------------------------------------------
+
+    @property
+    def ball_radius(self) -> float:
+        """Radius in m of the initial ball of volume N / rho."""
+        return (3.0 * self.n_agents / (4.0 * math.pi * self.density)) ** (1.0 / 3.0)
+
+    @property
+    def break_radius(self) -> float:
+        """R_break in m, the resolved breaking-up radius."""
+        if self.breakup_radius is not None:
+            return float(self.breakup_radius)
+        return 2.0 * self.ball_radius
+
+    @property
+    def initial_speed_sd(self) -> float:
+        """Standard deviation in m/s of the initial speeds."""
+        var = self.speed_variance if self.speed_variance is not None else (self.speed - 1.0) / 3.0
+        return math.sqrt(max(var, 0.0))
+
+    @property
+    def frames_per_observation(self) -> int:
+        """Frames in one observation, T x sample_every (1600 by default)."""
+        return self.n_samples * self.sample_every
+
+    def replace(self: P, **changes: Any) -> P:
+        """Return a copy with `changes` applied; an unknown name raises TypeError.
+
+        Args:
+            **changes: Field names and new values.
+
+        Returns:
+            A new, validated parameter object of the same class.
+        """
+        names = {f.name for f in dataclasses.fields(self) if f.init}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise TypeError(
+                f"unknown parameter(s) {unknown} for {type(self).__name__}; "
+                f"known: {sorted(names)}"
+            )
+        return dataclasses.replace(self, **changes)
+
+
+def _np_int() -> type:
+    import numpy as np
+
+    return np.integer
+
+
+@dataclass(frozen=True)
+class MetricParams(FlockParams):
+    """Metric BOIDS (SPEC section 2, Table 1 of the paper).
+
+    Neighbours of agent i are all agents within R = R_over_R0 x R0 of it, i itself
+    included. Separation acts on the nearest other agent when it is closer than R0.
+
+    Attributes:
+        R_over_R0: The interaction radius R in units of R0 (the paper: R = 3 R0).
+    """
+
+    R_over_R0: float = 3.0
+
+    def __post_init__(self) -> None:
+        """Check the values."""
+        super().__post_init__()
+        if not (math.isfinite(self.R_over_R0) and self.R_over_R0 > 0):
+            raise ValueError(f"R_over_R0 must be a finite number > 0, got {self.R_over_R0!r}")
+
+    @property
+    def R(self) -> float:
+        """Interaction radius R in m."""
+        return self.R_over_R0 * self.R0
+
+
+@dataclass(frozen=True)
+class TopologicalParams(FlockParams):
+    """Topological BOIDS (SPEC section 3, Table 5 of the paper).
+
+    Neighbours of agent i are its n_c nearest other agents. Separation from the
+    n-th neighbour acts inside R_n = |r0_i| n^(1/3), with r0_i drawn once per
+    agent at reset from Gaussian(R0, r0_std).
+
+    Attributes:
+        n_c: Number of topological neighbours.
+        r0_std: Standard deviation in m of the per-agent r0 (the paper's "unit
+            variance": 1.0).
+        nearest_separation: If True, add the metric model's separation from the
+            nearest neighbour (acting inside R0) to the topological sum before
+            normalising. A documented non-faithful option (SPEC section 3,
+            "Known difficulty"); False is the paper.
+    """
+
+    R0: float = 0.73
+    speed: float = 11.10
+    density: float = 0.54
+    n_c: int = 6
+    r0_std: float = 1.0
+    nearest_separation: bool = False
+
+    n_weights: int = dataclasses.field(default=4, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Check the values."""
+        super().__post_init__()
+        if not isinstance(self.n_c, int | _np_int()) or not 1 <= self.n_c < self.n_agents:
+            raise ValueError(f"n_c must be an integer in [1, n_agents), got {self.n_c!r}")
+        if not (math.isfinite(self.r0_std) and self.r0_std >= 0):
+            raise ValueError(f"r0_std must be a finite number >= 0, got {self.r0_std!r}")
