@@ -23,9 +23,13 @@ def _weights(text: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"weights must be numbers like 0.19,0.895,1: {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"weights must be numbers like 0.19,0.895,1: {text!r}"
+        ) from None
     if len(values) not in (3, 4) or not all(np.isfinite(values)) or min(values) < 0:
-        raise argparse.ArgumentTypeError(f"need 3 (metric) or 4 (topological) weights >= 0: {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"need 3 (metric) or 4 (topological) weights >= 0: {text!r}"
+        )
     return values
 
 
@@ -40,9 +44,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--trials must be >= 1")
     params = MetricParams() if len(args.weights) == 3 else TopologicalParams()
     model = "metric" if len(args.weights) == 3 else "topological"
-    print(f"flock-opt demo: {model} BOIDS, J = {args.weights}, {args.trials} trials, seed {args.seed}")
-    print(f"  N = {params.n_agents}, {params.frames_per_observation} frames per trial "
-          f"({params.n_samples} gamma samples), R_break = {params.break_radius:.2f} m")
+    print(
+        f"flock-opt demo: {model} BOIDS, J = {args.weights}, {args.trials} trials, seed {args.seed}"
+    )
+    print(
+        f"  N = {params.n_agents}, {params.frames_per_observation} frames per trial "
+        f"({params.n_samples} gamma samples), R_break = {params.break_radius:.2f} m"
+    )
     t0 = time.perf_counter()
     obs = run_observation(params, args.weights, args.trials, args.seed, n_max=10)
     wall = time.perf_counter() - t0
@@ -55,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n  FC (share of trials with a collision): {obs.collided.mean():.1%}")
     print(f"  breaking-up rate:                      {obs.broke_up.mean():.1%}")
     print(f"  dropped gamma samples:                 {int(obs.dropped[:, 0].sum())}")
-    print(f"  paper (GA run 3): gamma(1) = 0.797 with no collision; isotropy = 1/3")
+    print("  paper (GA run 3): gamma(1) = 0.797 with no collision; isotropy = 1/3")
     print(f"  wall time {wall:.1f} s")
     return 0
 

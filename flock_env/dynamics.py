@@ -243,9 +243,7 @@ def simulate(
     radius = np.empty((B, n))
     if isinstance(params, MetricParams):
         Ja = _check_weights(J, B, N, 3)
-        Xo, Vo = _kernels.run_metric(
-            Xa, Va, Ja, params.R, params.R0, params.eta, n, min_nn, radius
-        )
+        Xo, Vo = _kernels.run_metric(Xa, Va, Ja, params.R, params.R0, params.eta, n, min_nn, radius)
     elif isinstance(params, TopologicalParams):
         Ja = _check_weights(J, B, N, 4)
         r = _check_r0(r0, B, N)

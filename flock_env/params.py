@@ -125,8 +125,7 @@ class FlockParams:
         unknown = sorted(set(changes) - names)
         if unknown:
             raise TypeError(
-                f"unknown parameter(s) {unknown} for {type(self).__name__}; "
-                f"known: {sorted(names)}"
+                f"unknown parameter(s) {unknown} for {type(self).__name__}; known: {sorted(names)}"
             )
         return dataclasses.replace(self, **changes)
 

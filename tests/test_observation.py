@@ -1,0 +1,93 @@
+"""The observation driver: events, their frames, gamma samples and reproducibility."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flock_env import MetricParams, TopologicalParams, measures
+from flock_env.dynamics import initial_state, simulate
+from flock_env.observation import advance_interval, run_observation
+
+SHORT = {"n_samples": 4, "sample_every": 5}
+
+
+def test_interval_events_match_a_frame_by_frame_recomputation() -> None:
+    # Crowded weights collide quickly; recompute every frame with numpy measures.
+    p = MetricParams(n_agents=40, **SHORT)
+    X, V = initial_state(p, 3, np.random.default_rng(3))
+    J = np.tile([1.0, 0.0, 0.0], (3, 1))
+    iv = advance_interval(X, V, J, p, n_frames=60, n_max=3)
+    x, v = X, V
+    dmin, rad = [], []
+    for _ in range(60):
+        run = simulate(x, v, J, p, 1)
+        x, v = run.X, run.V
+        dmin.append(measures.min_nn_distance(x))
+        rad.append(measures.flock_radius(x))
+    dmin_a, rad_a = np.array(dmin).T, np.array(rad).T  # (B, frames)
+    np.testing.assert_allclose(iv.min_nn, dmin_a.min(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(iv.radius, rad_a.max(axis=1), rtol=1e-12)
+    coll = dmin_a < p.body_length
+    expected = np.where(coll.any(axis=1), np.argmax(coll, axis=1) + 1, -1)
+    np.testing.assert_array_equal(iv.collision_frame, expected)
+    np.testing.assert_array_equal(iv.collided, coll.any(axis=1))
+    np.testing.assert_allclose(iv.gamma, measures.gamma_profile(x, v, n_max=3), rtol=1e-12)
+
+
+def test_breakup_is_flagged_with_a_small_radius() -> None:
+    p = MetricParams(n_agents=30, breakup_radius=3.0, **SHORT)
+    obs = run_observation(p, (0.0, 0.0, 1.0), 2, 0, n_max=2)
+    # The initial ball of 30 agents has radius ~3.8 m > 3 m: broken up at frame 1.
+    assert p.ball_radius > 3.0
+    np.testing.assert_array_equal(obs.breakup_frame, [1, 1])
+    assert obs.broke_up.all()
+
+
+def test_observation_shapes_and_sample_count() -> None:
+    p = MetricParams(n_agents=30, **SHORT)
+    obs = run_observation(p, (0.2, 0.9, 1.0), 3, 1, n_max=4)
+    assert obs.gamma_t.shape == (3, 4, 4)
+    assert obs.gamma.shape == (3, 4)
+    np.testing.assert_allclose(obs.gamma, np.nanmean(obs.gamma_t, axis=1))
+    assert obs.X.shape == (3, 30, 3)
+    assert np.all((obs.collision_frame == -1) | (obs.collision_frame >= 1))
+    assert np.all(obs.collision_frame <= p.frames_per_observation)
+
+
+def test_same_seed_bit_identical_and_given_state_equivalent() -> None:
+    p = TopologicalParams(n_agents=30, r0_std=0.3, **SHORT)
+    a = run_observation(p, (0.2, 0.9, 0.5, 0.3), 2, 7, n_max=3)
+    b = run_observation(p, (0.2, 0.9, 0.5, 0.3), 2, 7, n_max=3)
+    state = initial_state(p, 2, np.random.default_rng(7))
+    c = run_observation(p, (0.2, 0.9, 0.5, 0.3), 2, None, n_max=3, state=state)
+    for other in (b, c):
+        np.testing.assert_array_equal(a.X, other.X)
+        np.testing.assert_array_equal(a.gamma_t, other.gamma_t)
+        np.testing.assert_array_equal(a.collision_frame, other.collision_frame)
+
+
+def test_warmup_frames_are_not_observed() -> None:
+    p = MetricParams(n_agents=30, **SHORT)
+    warm = p.replace(warmup_frames=10)
+    J = (0.2, 0.9, 1.0)
+    X, V = initial_state(p, 1, np.random.default_rng(5))
+    pre = simulate(X, V, np.array([J]), p, 10)
+    a = run_observation(warm, J, 1, None, state=(X, V), n_max=2)
+    b = run_observation(p, J, 1, None, state=(pre.X, pre.V), n_max=2)
+    np.testing.assert_array_equal(a.gamma_t, b.gamma_t)
+
+
+def test_crowded_collides_and_flies_on() -> None:
+    # Table 3's Crowded J = (1, 0, 0) collides in every trial; the flock keeps
+    # flying after the collision so that every sample is still measured.
+    p = MetricParams(n_samples=20)
+    obs = run_observation(p, (1.0, 0.0, 0.0), 4, 11, n_max=1)
+    assert obs.collided.all()
+    assert np.isfinite(obs.gamma_t).sum() > 0.9 * obs.gamma_t.size
+
+
+@pytest.mark.parametrize("bad", [(0.1, 0.2), (np.nan, 0.1, 0.1)])
+def test_bad_weights_raise(bad: tuple[float, ...]) -> None:
+    with pytest.raises(ValueError, match="J"):
+        run_observation(MetricParams(n_agents=10, **SHORT), bad, 1, 0)
