@@ -1,0 +1,640 @@
+"""Measurements of a flock snapshot: anisotropy gamma, border methods, structure.
+
+Pure numpy functions (no state, no RNG) shared by the environments, the
+optimisers and the reproduction scripts (SPEC section 6).
+
+Conventions:
+    * Positions ``X`` and velocities ``V`` are float arrays shaped ``(..., N, 3)``:
+      any leading batch dimensions (flocks, samples, ...), then N agents, then
+      the Cartesian components. Positions are in m; velocities in any unit (only
+      their directions are used here), the simulation stores them in m per frame.
+      Every function returns arrays with the same leading dimensions.
+    * ``unit(v) = v / |v|`` and ``unit(0) = 0``. Coincident agents therefore give a
+      zero neighbour direction, which adds nothing to the projection matrix M; no
+      function ever divides by zero or returns inf.
+    * The n-th nearest neighbour ``j(n:i)`` of agent i is taken among all the other
+      agents of the flock (i itself excluded, n = 1 is the nearest). Ties between
+      equal distances are broken deterministically (same input, same output).
+    * gamma_t(n) (paper eq:M, eq:defgamma): ``u_i = unit(X_j(n:i) - X_i)`` for the
+      centres i in C, ``M = mean_{i in C} u_i u_i^T``, ``W`` the unit eigenvector of
+      M's smallest eigenvalue, ``Vhat = unit(mean_i V_i)`` (mean over all agents),
+      ``gamma_t = (W . Vhat)^2`` in [0, 1]; 1/3 for isotropic neighbour directions.
+    * Dropped samples are NaN, and NaN never means anything else. A sample is
+      dropped when M is "irregular" (the paper cancels such observations):
+      fewer than 3 centres have a non-zero neighbour direction, or the two
+      smallest eigenvalues of M are equal to rounding,
+      ``lambda_2 - lambda_1 <= EIG_RTOL * max(lambda_3, tiny)`` (then W is not
+      defined), or the mean velocity is exactly zero (then Vhat is not defined).
+    * Border methods choose the centres C:
+      ``"none"``: all agents.
+      ``"sphere"`` (SPEC section 6): the agents strictly within
+      ``r_s = sqrt(5 lambda_min(cov X))`` of the centre of mass (the smallest
+      semi-axis of the ellipsoid with the flock's second moments, i.e. the sphere
+      inscribed in the flock; paper appendix B.2); their neighbours are searched
+      among all the agents.
+      ``"sphere_only"``: the same sphere, but the agents outside it are removed
+      altogether, so the neighbours are searched among the sphere's agents too
+      (the other reading of "we take only agents who are in the sphere ... to
+      calculate the gamma-value"). An order n needs at least n + 1 agents in the
+      sphere, else the sample is dropped.
+      ``"hanisch"``: the agents strictly farther from the boundary of the flock's
+      convex hull than from their n-th nearest neighbour (Hanisch's correction,
+      as Ballerini et al. used it on the starling data); neighbours among all.
+      What they achieve on uniform test flocks (tests/test_border_bias.py): in a
+      prolate ellipsoid moving along its major axis "none" drifts far below 1/3
+      as n grows, "sphere" only halves the drift (centres at the sphere's rim
+      still see the ellipsoid's border), "sphere_only" and "hanisch" stay at
+      1/3 (hanisch dropping many samples at large n for N = 100). In a 7:3:1
+      slab "sphere" and "sphere_only" leave a residual bias, because
+      sqrt(5 lambda_min) = 0.645 x the thickness exceeds the half-thickness
+      (the slab is not an ellipsoid); "hanisch" removes it.
+    * Structure (paper section on R^3, Gamma and g): ``R^3(n) = (mean_i r_i,j(n))^3``;
+      ``Gamma(r)`` counts the other agents (never i itself) with ``r_ij <= r``;
+      ``g(r) = Gamma + (r/3) dGamma/dr`` with ``np.gradient`` on the given grid.
+    * ``angular_map`` gives the nearest-neighbour direction as latitude phi and
+      longitude alpha (degrees) in a frame whose x axis is Vhat, so that
+      ``cos^2 phi cos^2 alpha = (u . Vhat)^2``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.intp]
+
+BORDERS: tuple[str, ...] = ("none", "sphere", "sphere_only", "hanisch")
+"""The accepted values of the ``border`` argument."""
+
+EIG_RTOL: float = 1e-10
+"""Relative gap below which M's two smallest eigenvalues count as equal.
+
+M has trace 1, so its largest eigenvalue is at least 1/3 and the test is in
+effect ``lambda_2 - lambda_1 <= 1e-10``: far above the rounding of eigh
+(about 1e-16) and far below any gap a non-degenerate flock produces.
+"""
+
+_TINY: float = np.finfo(np.float64).tiny
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def _as_points(X: npt.ArrayLike, name: str = "X", min_agents: int = 1) -> FloatArray:
+    """Return X as float64 (..., N, 3), raising ValueError on a bad shape or value."""
+    arr = np.asarray(X, dtype=np.float64)
+    if arr.ndim < 2 or arr.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., N, 3) (last dimension 3); got {arr.shape}")
+    if arr.shape[-2] < min_agents:
+        raise ValueError(
+            f"{name} must hold at least {min_agents} agent(s) along axis -2; got {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains non-finite values (NaN or inf)")
+    return arr
+
+
+def _as_xv(X: npt.ArrayLike, V: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Check positions and velocities together: same shape (..., N, 3), N >= 2."""
+    x = _as_points(X, "X", min_agents=2)
+    v = _as_points(V, "V", min_agents=2)
+    if x.shape != v.shape:
+        raise ValueError(f"X and V must have the same shape; got X {x.shape} and V {v.shape}")
+    return x, v
+
+
+def _check_border(border: str) -> str:
+    if not isinstance(border, str) or border not in BORDERS:
+        raise ValueError(f"unknown border method {border!r}; expected one of {BORDERS}")
+    return border
+
+
+def _check_order(n: object, n_agents: int, name: str = "n") -> int:
+    """Validate one neighbour order 1 <= n <= N - 1 and return it as int."""
+    if isinstance(n, bool) or not isinstance(n, int | np.integer):
+        raise ValueError(f"{name} must be an integer; got {n!r}")
+    k = int(n)
+    if k < 1:
+        raise ValueError(f"{name} must be >= 1; got {k}")
+    if k > n_agents - 1:
+        raise ValueError(f"{name} = {k} exceeds N - 1 = {n_agents - 1} (N = {n_agents} agents)")
+    return k
+
+
+def _check_orders(n: int | Sequence[int] | npt.ArrayLike, n_agents: int) -> tuple[list[int], bool]:
+    """Return (orders, is_scalar) for an int or a 1-D sequence of ints."""
+    if isinstance(n, int | np.integer) and not isinstance(n, bool):
+        return [_check_order(n, n_agents)], True
+    arr = np.asarray(n)
+    if arr.ndim == 0:  # a float, a bool, ...: reported as "must be an integer"
+        return [_check_order(n, n_agents)], True
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"n must be an int or a non-empty 1-D sequence of ints; got {n!r}")
+    return [_check_order(k, n_agents) for k in arr.tolist()], False
+
+
+def _check_radii(r: npt.ArrayLike, increasing: bool = False) -> FloatArray:
+    """Validate a 1-D grid of positive, finite radii (in m)."""
+    arr = np.asarray(r, dtype=np.float64)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"r must be a non-empty 1-D array of radii; got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError("r must hold finite radii > 0")
+    if increasing:
+        if arr.size < 2:
+            raise ValueError("r must hold at least 2 radii to differentiate Gamma(r)")
+        if np.any(np.diff(arr) <= 0.0):
+            raise ValueError("r must be strictly increasing to differentiate Gamma(r)")
+    return arr
+
+
+def _check_length(value: float, name: str) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v <= 0.0:
+        raise ValueError(f"{name} must be a finite length > 0; got {value!r}")
+    return v
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def unit(v: npt.ArrayLike) -> FloatArray:
+    """Unit vectors along the last axis; the zero vector maps to zero.
+
+    Args:
+        v: Vectors, shape (..., 3), any unit.
+
+    Returns:
+        Dimensionless unit vectors, shape (..., 3); exactly zero where v is zero.
+        The norm is computed after scaling by the largest component, so it neither
+        overflows nor underflows for finite input.
+    """
+    a = np.asarray(v, dtype=np.float64)
+    scale = np.max(np.abs(a), axis=-1, keepdims=True)
+    nonzero = scale > 0.0
+    safe_scale = np.where(nonzero, scale, 1.0)
+    w = a / safe_scale
+    norm = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
+    # For a non-zero vector the scaled norm is in [1, sqrt(3)]; for a zero one w is 0.
+    return w / np.where(nonzero, norm, 1.0)
+
+
+def _squared_distances(x: FloatArray) -> FloatArray:
+    """Squared pair distances (F, N, N) of flocks (F, N, 3), exact zero for equal points."""
+    d2 = np.zeros((*x.shape[:-1], x.shape[-2]), dtype=np.float64)
+    for k in range(3):  # component by component: no (F, N, N, 3) temporary
+        c = x[..., k]
+        diff = c[..., :, None] - c[..., None, :]
+        d2 += diff * diff
+    return d2
+
+
+def _knn(x: FloatArray, n_max: int, subset: BoolArray | None = None) -> tuple[FloatArray, IntArray]:
+    """Distances and indices of the n_max nearest neighbours, self excluded.
+
+    A k-d tree per flock (scipy.spatial.cKDTree) finds the n_max + 1 nearest
+    points of every agent once; the agent itself is then removed from its row
+    (if it is not in the row, it is tied at distance 0 with at least n_max
+    coincident agents, and the last column is removed instead). At N = 1200 this
+    is about 20x faster than sorting the N x N distance matrix, at N = 100 about
+    2x, and needs O(N n_max) memory.
+
+    Args:
+        x: Checked positions (..., N, 3) in m, N > n_max.
+        n_max: Number of neighbours, 1 <= n_max <= N - 1.
+        subset: Optional mask (..., N): search only among (and for) these agents.
+            Rows of agents outside the subset, and columns beyond the subset's
+            size minus one, hold idx = the agent itself and dist = inf (private
+            marker, never returned by the public API).
+
+    Returns:
+        dist (..., N, n_max) in m, ascending, and idx (..., N, n_max).
+    """
+    lead = x.shape[:-2]
+    n_agents = x.shape[-2]
+    flat = x.reshape((-1, n_agents, 3))
+    n_flocks = flat.shape[0]
+    flat_subset = None if subset is None else subset.reshape((-1, n_agents))
+    dist = np.full((n_flocks, n_agents, n_max), np.inf, dtype=np.float64)
+    idx = np.broadcast_to(np.arange(n_agents)[:, None], (n_flocks, n_agents, n_max)).copy()
+    for f in range(n_flocks):  # a loop over flocks, not agents
+        if flat_subset is None:
+            members = np.arange(n_agents)
+        else:
+            members = np.flatnonzero(flat_subset[f])
+        k = min(n_max, members.size - 1)
+        if k < 1:
+            continue
+        pts = flat[f, members]
+        d_f, i_f = cKDTree(pts).query(pts, k=k + 1)
+        drop = i_f == np.arange(members.size)[:, None]
+        drop[~drop.any(axis=1), -1] = True  # exactly one column dropped per row
+        keep = ~drop
+        dist[f, members, :k] = d_f[keep].reshape(members.size, k)
+        idx[f, members, :k] = members[i_f[keep].reshape(members.size, k)]
+    return dist.reshape((*lead, n_agents, n_max)), idx.reshape((*lead, n_agents, n_max))
+
+
+def _neighbour_directions(x: FloatArray, idx_n: IntArray) -> FloatArray:
+    """u_i = unit(X_j - X_i) for neighbour indices idx_n (..., N); returns (..., N, 3)."""
+    xj = np.take_along_axis(x, idx_n[..., None], axis=-2)
+    return unit(xj - x)
+
+
+def _sphere_mask(x: FloatArray) -> BoolArray:
+    """Sphere-extraction centres of checked positions (..., N, 3)."""
+    d = x - x.mean(axis=-2, keepdims=True)
+    cov = np.einsum("...ia,...ib->...ab", d, d) / x.shape[-2]  # 1/N moment, no ddof
+    lam_min = np.maximum(np.linalg.eigvalsh(cov)[..., 0], 0.0)
+    # A uniform ellipsoid of semi-axis a has second moment a^2 / 5 along it.
+    r_s = np.sqrt(5.0 * lam_min)
+    dist = np.sqrt(np.sum(d * d, axis=-1))
+    return dist < r_s[..., None]
+
+
+def _hull_distance(x: FloatArray) -> FloatArray:
+    """Distance (..., N) in m of each agent to the boundary of its flock's convex hull.
+
+    Zero for flocks whose hull is degenerate (fewer than 4 points, or all points
+    coplanar), so that no agent of such a flock is a Hanisch centre.
+    """
+    lead = x.shape[:-2]
+    n_agents = x.shape[-2]
+    flat = x.reshape((-1, n_agents, 3))
+    out = np.zeros(flat.shape[:2], dtype=np.float64)
+    for f in range(flat.shape[0]):  # Qhull is not batched
+        pts = flat[f]
+        try:
+            hull = ConvexHull(pts)
+        except (QhullError, ValueError):
+            continue
+        eq = hull.equations  # outward normals: n . x + d <= 0 inside the hull
+        depth = -(pts @ eq[:, :3].T + eq[:, 3])  # (N, facets) distance to each facet plane
+        out[f] = np.maximum(depth.min(axis=1), 0.0)
+    return out.reshape((*lead, n_agents))
+
+
+def _gamma_from_directions(u: FloatArray, centres: BoolArray, vhat: FloatArray) -> FloatArray:
+    """gamma_t from directions u (..., N, 3), centres (..., N), Vhat (..., 3); NaN if dropped."""
+    w = centres & np.any(u != 0.0, axis=-1)  # centres with a defined direction
+    count = np.sum(w, axis=-1)
+    m = np.einsum("...i,...ia,...ib->...ab", w.astype(np.float64), u, u)
+    m = m / np.maximum(count, 1)[..., None, None]  # eq:M, trace 1 when count > 0
+    lam, vec = np.linalg.eigh(m)  # ascending eigenvalues
+    w_vec = vec[..., :, 0]  # W: eigenvector of the smallest eigenvalue
+    g = np.minimum(np.sum(w_vec * vhat, axis=-1) ** 2, 1.0)  # eq:defgamma
+    regular = (lam[..., 1] - lam[..., 0]) > EIG_RTOL * np.maximum(lam[..., 2], _TINY)
+    ok = (count >= 3) & regular & np.any(vhat != 0.0, axis=-1)
+    return np.where(ok, g, np.nan)
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def pairwise_distances(X: npt.ArrayLike) -> FloatArray:
+    """All pair distances of each flock.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+
+    Returns:
+        Distances |X_i - X_j|, shape (..., N, N), in m; symmetric with a zero diagonal.
+
+    Raises:
+        ValueError: If X is not shaped (..., N, 3) or is not finite.
+    """
+    x = _as_points(X)
+    flat = x.reshape((-1, *x.shape[-2:]))
+    return np.sqrt(_squared_distances(flat)).reshape((*x.shape[:-1], x.shape[-2]))
+
+
+def nearest_neighbours(X: npt.ArrayLike, n_max: int) -> tuple[FloatArray, IntArray]:
+    """The n_max nearest neighbours of every agent (self excluded).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        n_max: Number of neighbours, 1 <= n_max <= N - 1.
+
+    Returns:
+        (dist, idx): dist (..., N, n_max) in m, sorted ascending along the last
+        axis (dist[..., i, n - 1] = r_{i, j(n)}); idx (..., N, n_max) int, the
+        agent index j(n:i) along axis -2 of X. Ties are broken deterministically.
+
+    Raises:
+        ValueError: On a bad shape, non-finite X, or n_max outside [1, N - 1].
+    """
+    x = _as_points(X, min_agents=2)
+    k = _check_order(n_max, x.shape[-2], "n_max")
+    return _knn(x, k)
+
+
+def sphere_centres(X: npt.ArrayLike) -> BoolArray:
+    """Centres of the sphere-extraction border method (paper appendix B.2).
+
+    The agents strictly within r_s = sqrt(5 lambda_min) of the centre of mass,
+    lambda_min the smallest eigenvalue of the position covariance (1/N moment):
+    r_s is the smallest semi-axis of the uniform ellipsoid with the flock's
+    second moments, the radius of the sphere inscribed in the flock. A planar
+    flock has r_s = 0 and no centre.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+
+    Returns:
+        Boolean mask, shape (..., N).
+    """
+    return _sphere_mask(_as_points(X))
+
+
+def hanisch_centres(X: npt.ArrayLike, n: int) -> BoolArray:
+    """Centres of Hanisch's border correction for neighbour order n.
+
+    Agent i is a centre when its distance to the boundary of the flock's convex
+    hull (min over the hull facets of -(normal . X_i + offset)) is strictly
+    larger than its distance to its n-th nearest neighbour, so the ball that
+    holds its n nearest neighbours lies inside the flock. A flock whose hull is
+    degenerate (fewer than 4 agents, or coplanar agents) has no centre.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        n: Neighbour order, 1 <= n <= N - 1.
+
+    Returns:
+        Boolean mask, shape (..., N). Loops over flocks (Qhull is not batched).
+    """
+    x = _as_points(X, min_agents=2)
+    k = _check_order(n, x.shape[-2])
+    dist, _ = _knn(x, k)
+    return _hull_distance(x) > dist[..., k - 1]
+
+
+def gamma(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    n: int | Sequence[int] | npt.ArrayLike = 1,
+    border: str = "none",
+) -> FloatArray:
+    """Anisotropy gamma_t(n) of flock snapshots (paper eq:defgamma, SPEC section 6).
+
+    The neighbour search is done once for all the orders in n.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        V: Velocities, shape (..., N, 3) (same as X), any unit; only the direction
+            of their mean is used.
+        n: Neighbour order (int) or a 1-D sequence of orders, each in [1, N - 1].
+        border: "none", "sphere", "sphere_only" or "hanisch" (see the module
+            docstring).
+
+    Returns:
+        gamma_t in [0, 1], dimensionless: shape (...) for an int n, (..., len(n))
+        for a sequence. NaN marks a dropped sample (irregular M: fewer than 3
+        centres with a defined direction, or equal two smallest eigenvalues;
+        or zero mean velocity; for "sphere_only" also n >= the number of agents
+        in the sphere) and nothing else.
+
+    Raises:
+        ValueError: On bad shapes, X and V shapes that differ, non-finite input,
+            an order outside [1, N - 1], or an unknown border method.
+    """
+    x, v = _as_xv(X, V)
+    orders, scalar = _check_orders(n, x.shape[-2])
+    border = _check_border(border)
+    vhat = unit(v.mean(axis=-2))
+    if border in ("sphere", "sphere_only"):
+        sphere = _sphere_mask(x)
+    elif border == "hanisch":
+        hull_d = _hull_distance(x)
+    if border == "sphere_only":
+        dist, idx = _knn(x, max(orders), subset=sphere)
+        n_sphere = sphere.sum(axis=-1)
+    else:
+        dist, idx = _knn(x, max(orders))
+    out = np.empty((*x.shape[:-2], len(orders)), dtype=np.float64)
+    for k, order in enumerate(orders):
+        u = _neighbour_directions(x, idx[..., order - 1])
+        if border == "none":
+            centres = np.ones(x.shape[:-1], dtype=bool)
+        elif border == "sphere":
+            centres = sphere
+        elif border == "sphere_only":  # order n needs n + 1 agents in the sphere
+            centres = sphere & (n_sphere > order)[..., None]
+        else:
+            centres = hull_d > dist[..., order - 1]
+        out[..., k] = _gamma_from_directions(u, centres, vhat)
+    return out[..., 0] if scalar else out
+
+
+def gamma_profile(
+    X: npt.ArrayLike, V: npt.ArrayLike, n_max: int = 10, border: str = "none"
+) -> FloatArray:
+    """gamma_t(n) for n = 1..n_max; see `gamma`.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        V: Velocities, shape (..., N, 3).
+        n_max: Largest neighbour order, 1 <= n_max <= N - 1.
+        border: "none", "sphere", "sphere_only" or "hanisch".
+
+    Returns:
+        Shape (..., n_max), entry n - 1 for order n; NaN where dropped.
+    """
+    x, v = _as_xv(X, V)
+    k = _check_order(n_max, x.shape[-2], "n_max")
+    return gamma(x, v, list(range(1, k + 1)), border)
+
+
+def polarization(V: npt.ArrayLike) -> FloatArray:
+    """Polarization |mean_i unit(V_i)| in [0, 1] (agents at rest count as zero vectors).
+
+    Args:
+        V: Velocities, shape (..., N, 3), any unit.
+
+    Returns:
+        Dimensionless, shape (...).
+    """
+    v = _as_points(V, "V")
+    m = unit(v).mean(axis=-2)
+    return np.minimum(np.sqrt(np.sum(m * m, axis=-1)), 1.0)
+
+
+def min_nn_distance(X: npt.ArrayLike) -> FloatArray:
+    """Minimum over agents of the nearest-neighbour distance (the closest pair).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m, N >= 2.
+
+    Returns:
+        Distance in m, shape (...).
+    """
+    x = _as_points(X, min_agents=2)
+    return _knn(x, 1)[0][..., 0].min(axis=-1)
+
+
+def flock_radius(X: npt.ArrayLike) -> FloatArray:
+    """Flock radius max_i |X_i - mean_j X_j|.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+
+    Returns:
+        Radius in m, shape (...).
+    """
+    x = _as_points(X)
+    d = x - x.mean(axis=-2, keepdims=True)
+    return np.sqrt(np.max(np.sum(d * d, axis=-1), axis=-1))
+
+
+def collided(X: npt.ArrayLike, body_length: float) -> BoolArray:
+    """Collision test of SPEC section 5: some nearest-neighbour distance < BL.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        body_length: BL in m, > 0.
+
+    Returns:
+        Boolean, shape (...).
+    """
+    bl = _check_length(body_length, "body_length")
+    return min_nn_distance(X) < bl
+
+
+def broke_up(X: npt.ArrayLike, breakup_radius: float) -> BoolArray:
+    """Breaking-up test of SPEC section 5: flock_radius(X) > R_break.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        breakup_radius: R_break in m, > 0.
+
+    Returns:
+        Boolean, shape (...).
+    """
+    rb = _check_length(breakup_radius, "breakup_radius")
+    return flock_radius(X) > rb
+
+
+def angular_map(X: npt.ArrayLike, V: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Direction of each agent's nearest neighbour in the frame of the flock's motion.
+
+    The frame is right-handed and orthonormal: x = Vhat = unit(mean_i V_i); y is
+    the lab axis e_k least aligned with Vhat (smallest |Vhat_k|, first such k)
+    made orthogonal to x and normalised; z = x cross y. For u = unit(X_j(1:i) - X_i)
+    with components (u_x, u_y, u_z) in this frame:
+    phi = arcsin(u_z) (latitude), alpha = atan2(u_y, u_x) (longitude), so that
+    cos^2(phi) cos^2(alpha) = u_x^2 = (u . Vhat)^2, the paper's identity, and
+    (phi, alpha) = (0, 0) is the direction of motion. If the mean velocity is
+    zero the lab frame (x = e_x) is used; a coincident nearest neighbour (u = 0)
+    gives (0, 0). All outputs are finite.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        V: Velocities, shape (..., N, 3).
+
+    Returns:
+        (phi, alpha): each shape (..., N), in degrees; phi in [-90, 90], alpha in
+        [-180, 180].
+    """
+    x, v = _as_xv(X, V)
+    _, idx = _knn(x, 1)
+    u = _neighbour_directions(x, idx[..., 0])
+    ex = unit(v.mean(axis=-2))
+    zero = ~np.any(ex != 0.0, axis=-1, keepdims=True)
+    ex = np.where(zero, np.array([1.0, 0.0, 0.0]), ex)
+    helper = np.eye(3)[np.argmin(np.abs(ex), axis=-1)]
+    ey = unit(helper - np.sum(helper * ex, axis=-1, keepdims=True) * ex)
+    ez = np.cross(ex, ey)
+    ux = np.einsum("...ia,...a->...i", u, ex)
+    uy = np.einsum("...ia,...a->...i", u, ey)
+    uz = np.einsum("...ia,...a->...i", u, ez)
+    phi = np.degrees(np.arcsin(np.clip(uz, -1.0, 1.0)))
+    alpha = np.degrees(np.arctan2(uy, ux))
+    return phi, alpha
+
+
+def r3(X: npt.ArrayLike, n_max: int) -> FloatArray:
+    """Cube of the mean n-th neighbour distance, R^3(n) = (mean_i r_{i,j(n)})^3.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        n_max: Largest order, 1 <= n_max <= N - 1.
+
+    Returns:
+        R^3(n) for n = 1..n_max, shape (..., n_max), in m^3.
+    """
+    dist, _ = nearest_neighbours(X, n_max)
+    return dist.mean(axis=-2) ** 3
+
+
+def gamma_r(X: npt.ArrayLike, r: npt.ArrayLike, centres: npt.ArrayLike | None = None) -> FloatArray:
+    """Integrated conditional density Gamma(r) (Cavagna et al. 2008).
+
+    Gamma(r) = mean over centres i of N_i(r) / (4 pi r^3 / 3), with N_i(r) the
+    number of OTHER agents j != i with r_ij <= r (i itself is not counted, so a
+    homogeneous flock of density rho gives Gamma -> rho, not rho + 1/volume).
+    No border correction is applied beyond the choice of centres.
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        r: Radii, shape (R,), in m, each > 0.
+        centres: Optional boolean mask (..., N) of the centre agents; default all.
+            Every flock needs at least one centre.
+
+    Returns:
+        Gamma(r), shape (..., R), in m^-3.
+
+    Raises:
+        ValueError: On bad shapes, bad radii, or a flock without centres.
+    """
+    x = _as_points(X, min_agents=2)
+    radii = _check_radii(r)
+    n_agents = x.shape[-2]
+    if centres is None:
+        mask = np.ones(x.shape[:-1], dtype=bool)
+    else:
+        mask = np.asarray(centres)
+        if mask.dtype != np.bool_ or mask.shape != x.shape[:-1]:
+            raise ValueError(
+                f"centres must be a bool array of shape {x.shape[:-1]}; "
+                f"got {mask.dtype} {mask.shape}"
+            )
+    flat = x.reshape((-1, n_agents, 3))
+    flat_mask = mask.reshape((-1, n_agents))
+    n_centres = flat_mask.sum(axis=-1)
+    if np.any(n_centres == 0):
+        raise ValueError("centres selects no agent in at least one flock")
+    off_diagonal = ~np.eye(n_agents, dtype=bool)
+    counts = np.empty((flat.shape[0], radii.size), dtype=np.float64)
+    for f in range(flat.shape[0]):  # one flock at a time: memory stays O(N^2)
+        d = np.sqrt(_squared_distances(flat[f]))
+        pairs = np.sort(d[flat_mask[f][:, None] & off_diagonal])
+        counts[f] = np.searchsorted(pairs, radii, side="right")  # pairs with r_ij <= r
+    ball = 4.0 * np.pi * radii**3 / 3.0
+    out = counts / n_centres[:, None] / ball
+    return out.reshape((*x.shape[:-2], radii.size))
+
+
+def g_r(X: npt.ArrayLike, r: npt.ArrayLike, centres: npt.ArrayLike | None = None) -> FloatArray:
+    """Pair distribution function from Gamma: g(r) = Gamma(r) + (r / 3) dGamma/dr.
+
+    The derivative is np.gradient of Gamma over the given grid r (second-order
+    central differences inside, first-order one-sided at the two ends, valid
+    for a non-uniform grid), so g is only as smooth as the grid and the sample
+    allow. Same normalisation as `gamma_r` (density units, not divided by rho).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        r: Strictly increasing radii, shape (R,), R >= 2, in m.
+        centres: Optional boolean mask (..., N) of the centre agents; default all.
+
+    Returns:
+        g(r), shape (..., R), in m^-3.
+    """
+    radii = _check_radii(r, increasing=True)
+    big_gamma = gamma_r(X, radii, centres)
+    return big_gamma + (radii / 3.0) * np.gradient(big_gamma, radii, axis=-1)
