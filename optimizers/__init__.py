@@ -1,0 +1,46 @@
+"""Black-box optimisers of the flock's interaction weights J.
+
+The suite MAXIMISES the fitness, the mean gamma(1) over the trials of a
+candidate, subject to feasibility (no trial collided or broke up). Every
+optimiser follows one batch ask/tell contract (`Optimizer`), spends one budget
+currency (simulated episodes) through one loop (`optimize`), and is built by
+name (`make_optimizer`: "ga", "cmaes", "sa", "random", plus registered ones).
+"""
+
+from optimizers.base import Optimizer
+from optimizers.cmaes import CMAES
+from optimizers.driver import Batch, heldout_seeds, optimize, trial_seeds
+from optimizers.ga import GA
+from optimizers.random_search import RandomSearch
+from optimizers.registry import (
+    REGISTRY,
+    available,
+    get_optimizer_class,
+    make_optimizer,
+    optimizer_from_state_dict,
+    register,
+)
+from optimizers.sa import SimulatedAnnealing
+from optimizers.types import EvalResult, Evaluation, Objective, Result
+
+__all__ = [
+    "CMAES",
+    "GA",
+    "REGISTRY",
+    "Batch",
+    "EvalResult",
+    "Evaluation",
+    "Objective",
+    "Optimizer",
+    "RandomSearch",
+    "Result",
+    "SimulatedAnnealing",
+    "available",
+    "get_optimizer_class",
+    "heldout_seeds",
+    "make_optimizer",
+    "optimize",
+    "optimizer_from_state_dict",
+    "register",
+    "trial_seeds",
+]

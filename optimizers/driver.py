@@ -1,0 +1,263 @@
+"""The one optimisation loop: ask, evaluate on shared trial seeds, tell, record.
+
+The suite MAXIMISES the fitness (mean gamma(1) over the trials of a candidate).
+
+Budget. The currency is the simulated episode (one 1600-frame flock
+observation; a candidate on 8 trials costs 8). The loop checks the budget
+before every ask, and a batch that starts before the budget is exhausted is
+evaluated whole. So the episodes spent satisfy
+
+    budget <= episodes < budget + (episodes of the last batch),
+
+i.e. the overshoot is less than one batch (for the GA with |U| = 10 and 8
+trials at most 80 episodes; for CMA-ES popsize x trials). A budget of None
+runs until the optimiser's own `stop()` (the GA's G generations); it is
+refused for optimisers that never stop by themselves.
+
+The budget is compared with `optimizer.episodes`, the episodes the optimiser
+has been told in its whole life, so an optimiser restored with
+`load_state_dict` continues to the same total.
+
+Seeds (common random numbers). The trial seeds of the k-th ask of a run are
+`trial_seeds(seed, k, trials)`, drawn from `np.random.SeedSequence([seed, k])`:
+every candidate of one ask sees the same trials, and the same seed gives the
+same run. Held-out seeds (`heldout_seeds`, from optimizers.heldout) come from a
+stream of their own and exclude every seed the search used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from optimizers.base import Optimizer
+from optimizers.heldout import heldout_seeds
+from optimizers.types import EvalResult, Evaluation, Objective, Result
+
+__all__ = ["Batch", "Callback", "heldout_seeds", "optimize", "trial_seeds"]
+
+
+def trial_seeds(seed: int, k: int, trials: int) -> list[int]:
+    """Trial seeds of the k-th ask of the run with the given seed.
+
+    Args:
+        seed: The run's seed (>= 0).
+        k: Index of the ask (>= 0).
+        trials: Number of seeds (>= 1).
+
+    Returns:
+        `trials` non-negative integer seeds below 2**63 (they fit a signed
+        64-bit integer in CSV, JSON and numpy), from SeedSequence([seed, k]).
+    """
+    for name, v, lo in (("seed", seed, 0), ("k", k, 0), ("trials", trials, 1)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    state = np.random.SeedSequence([int(seed), int(k)]).generate_state(int(trials), np.uint64)
+    return [int(s) >> 1 for s in state]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """What every callback receives after each evaluated batch.
+
+    Attributes:
+        ask: Index k of the ask.
+        generation: The optimiser's generation at ask time.
+        phase: The optimiser's phase at ask time.
+        candidates: (n, d) the candidates.
+        seeds: The trial seeds the batch shared.
+        results: n EvalResults.
+        evaluations: The n history records of this batch.
+        episodes: Episodes told to the optimiser so far (this batch included).
+        evaluations_so_far: Evaluations told so far (this batch included).
+        budget: The run's budget in episodes (None = until the optimiser stops).
+        wall_seconds: Wall time since the start of `optimize`, in s.
+        optimizer: The optimiser itself (e.g. for `state_dict()` or the GA's
+            `generations`); a callback must not call ask/tell.
+    """
+
+    ask: int
+    generation: int
+    phase: str
+    candidates: npt.NDArray[np.float64]
+    seeds: tuple[int, ...]
+    results: tuple[EvalResult, ...]
+    evaluations: tuple[Evaluation, ...]
+    episodes: int
+    evaluations_so_far: int
+    budget: int | None
+    wall_seconds: float
+    optimizer: Optimizer
+
+
+#: A callback gets each Batch; returning True stops the run after that batch.
+Callback = Callable[[Batch], Any]
+
+
+def _check_int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def optimize(
+    optimizer: Optimizer,
+    objective: Objective,
+    budget: int | None,
+    seed: int,
+    callbacks: Sequence[Callback] = (),
+    *,
+    trials: int | None = None,
+    heldout_trials: int = 0,
+) -> Result:
+    """Run `optimizer` on `objective` until the budget is spent or it stops.
+
+    Args:
+        optimizer: A fresh (or `load_state_dict`-restored) optimiser with no
+            pending ask.
+        objective: The objective; its `evaluate(candidates, seeds)` is called
+            once per ask with the whole batch.
+        budget: Episodes to spend (>= 1), or None to run until
+            `optimizer.stop()` (only for optimisers that terminate).
+        seed: The run's seed (>= 0), the root of all trial seeds.
+        callbacks: Called in order after each batch with a `Batch`; a callback
+            returning True stops the run (reason {"callback": index}).
+        trials: Trials per evaluation; default `objective.trials`.
+        heldout_trials: If > 0, the recommendation is re-evaluated at the end
+            on this many held-out trials (not counted in the budget) and that
+            is the result's headline gamma.
+
+    Returns:
+        The Result (see optimizers.types.Result).
+
+    Raises:
+        ValueError: On a bad budget, seed, trials, dimension mismatch, or an
+            objective returning the wrong number or type of results.
+    """
+    if budget is not None:
+        budget = _check_int("budget", budget, 1)
+    elif not optimizer.terminates:
+        raise ValueError(
+            f"budget=None needs an optimiser that stops by itself; {optimizer.name!r} does not"
+        )
+    seed = _check_int("seed", seed, 0)
+    if trials is None:
+        trials = getattr(objective, "trials", None)
+        if trials is None:
+            raise ValueError("trials not given and the objective has no 'trials' attribute")
+    trials = _check_int("trials", trials, 1)
+    heldout_trials = _check_int("heldout_trials", heldout_trials, 0)
+    if int(objective.dim) != optimizer.dim:
+        raise ValueError(f"objective.dim={objective.dim} but optimizer.dim={optimizer.dim}")
+    lo = np.asarray(objective.lower, dtype=np.float64)
+    hi = np.asarray(objective.upper, dtype=np.float64)
+    if np.any(optimizer.lower < lo) or np.any(optimizer.upper > hi):
+        raise ValueError(
+            f"the optimiser's bounds [{optimizer.lower}, {optimizer.upper}] exceed the "
+            f"objective's [{lo}, {hi}]"
+        )
+    if optimizer.pending:
+        raise ValueError("the optimiser has a pending ask(); tell it first")
+
+    t0 = time.perf_counter()
+    history: list[Evaluation] = []
+    stop: dict[str, Any] = {}
+    seen_seeds: set[int] = set()
+    while True:
+        if budget is not None and optimizer.episodes >= budget:
+            stop = {"budget": budget}
+            break
+        stop = optimizer.stop()
+        if stop:
+            break
+        k = optimizer.n_asks
+        X = optimizer.ask()
+        generation, phase = optimizer.generation, optimizer.phase
+        seeds = trial_seeds(seed, k, trials)
+        results = list(objective.evaluate(X, seeds))
+        if len(results) != X.shape[0]:
+            raise ValueError(
+                f"objective.evaluate returned {len(results)} results for {X.shape[0]} candidates"
+            )
+        optimizer.tell(X, results)
+        seen_seeds.update(seeds)
+        wall = time.perf_counter() - t0
+        records = []
+        spent = optimizer.episodes - sum(r.episodes for r in results)
+        for x, r in zip(X, results, strict=True):
+            spent += r.episodes
+            records.append(
+                Evaluation(
+                    index=len(history) + len(records),
+                    ask=k,
+                    generation=generation,
+                    phase=phase,
+                    x=tuple(float(v) for v in x),
+                    result=r,
+                    episodes=spent,
+                    wall_seconds=wall,
+                )
+            )
+        history.extend(records)
+        batch = Batch(
+            ask=k,
+            generation=generation,
+            phase=phase,
+            candidates=X,
+            seeds=tuple(seeds),
+            results=tuple(results),
+            evaluations=tuple(records),
+            episodes=optimizer.episodes,
+            evaluations_so_far=optimizer.evaluations,
+            budget=budget,
+            wall_seconds=wall,
+            optimizer=optimizer,
+        )
+        halted = [i for i, cb in enumerate(callbacks) if cb(batch) is True]
+        if halted:
+            stop = {"callback": halted[0]}
+            break
+
+    x = optimizer.recommend()
+    best_x = None if optimizer.best_x is None else optimizer.best_x.copy()
+    best_gamma = optimizer.best_fitness
+    heldout: EvalResult | None = None
+    if heldout_trials > 0:
+        hs = heldout_seeds(seed, heldout_trials, exclude=seen_seeds)
+        out = list(objective.evaluate(x[None, :], hs))
+        if len(out) != 1:
+            raise ValueError(f"objective.evaluate returned {len(out)} results for 1 candidate")
+        heldout = out[0]
+    if heldout is not None:
+        g = np.asarray(heldout.gammas, dtype=np.float64)
+        g = g[np.isfinite(g)]
+        gamma, source, feasible = heldout.fitness, "heldout", heldout.feasible
+        sem = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else 0.0
+    else:
+        gamma = best_gamma if best_gamma is not None else 0.0
+        source, feasible, sem = "search", best_gamma is not None, None
+    return Result(
+        optimizer=optimizer.name,
+        x=x,
+        gamma=float(gamma),
+        gamma_sem=sem,
+        feasible=bool(feasible),
+        evaluations=optimizer.evaluations,
+        episodes=optimizer.episodes,
+        history=tuple(history),
+        wall_seconds=time.perf_counter() - t0,
+        gamma_source=source,
+        best_seen_x=best_x,
+        best_seen_gamma=best_gamma,
+        heldout=heldout,
+        heldout_episodes=0 if heldout is None else heldout.episodes,
+        stop=stop,
+        seed=seed,
+        budget=budget,
+    )

@@ -1,0 +1,115 @@
+"""Optimiser names -> classes, and `make_optimizer`.
+
+Built in: "ga", "cmaes", "sa", "random". Others (the RL optimisers "ppo",
+"sac") are added with `register(name, cls)`, where `cls` may be the class or
+a lazy "module:Class" string imported on first use, so that optional
+dependencies (stable-baselines3) load only when asked for.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from optimizers.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.cmaes import CMAES
+from optimizers.ga import GA
+from optimizers.random_search import RandomSearch
+from optimizers.sa import SimulatedAnnealing
+
+__all__ = [
+    "REGISTRY",
+    "available",
+    "get_optimizer_class",
+    "make_optimizer",
+    "optimizer_from_state_dict",
+    "register",
+]
+
+#: name -> Optimizer subclass, or a lazy "module:Class" string.
+REGISTRY: dict[str, type[Optimizer] | str] = {
+    "ga": GA,
+    "cmaes": CMAES,
+    "sa": SimulatedAnnealing,
+    "random": RandomSearch,
+}
+
+
+def register(name: str, cls: type[Optimizer] | str) -> None:
+    """Add an optimiser under `name`.
+
+    Args:
+        name: Registry name (non-empty).
+        cls: An Optimizer subclass, or "module:Class" to import lazily.
+
+    Raises:
+        ValueError: If the name is empty, already taken by another class, or
+            `cls` is neither an Optimizer subclass nor a "module:Class" string.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"optimizer name must be a non-empty string, got {name!r}")
+    if isinstance(cls, str):
+        if cls.count(":") != 1 or not all(cls.split(":")):
+            raise ValueError(f"lazy optimizer path must look like 'module:Class', got {cls!r}")
+    elif not (isinstance(cls, type) and issubclass(cls, Optimizer)):
+        raise ValueError(f"{cls!r} is not an Optimizer subclass")
+    old = REGISTRY.get(name)
+    if old is not None and old != cls:
+        raise ValueError(f"optimizer name {name!r} is already registered to {old!r}")
+    REGISTRY[name] = cls
+
+
+def available() -> tuple[str, ...]:
+    """Registered names, sorted."""
+    return tuple(sorted(REGISTRY))
+
+
+def get_optimizer_class(name: str) -> type[Optimizer]:
+    """The class registered under `name` (importing a lazy entry).
+
+    Raises:
+        ValueError: For an unknown name (the message lists the known ones).
+    """
+    entry = REGISTRY.get(name)
+    if entry is None:
+        raise ValueError(f"unknown optimizer {name!r}; choose from {', '.join(available())}")
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        cls = getattr(importlib.import_module(module), attr)
+        if not (isinstance(cls, type) and issubclass(cls, Optimizer)):
+            raise ValueError(f"{entry!r} is not an Optimizer subclass")
+        REGISTRY[name] = cls
+        return cls
+    return entry
+
+
+def make_optimizer(
+    name: str,
+    dim: int,
+    lower: Bounds = GENE_LOWER,
+    upper: Bounds = GENE_UPPER,
+    seed: int = 0,
+    **hyperparameters: Any,
+) -> Optimizer:
+    """Build the optimiser `name`.
+
+    Args:
+        name: Registry name.
+        dim: Number of genes.
+        lower: Lower bounds, default 0.001.
+        upper: Upper bounds, default 0.999.
+        seed: The optimiser's seed.
+        **hyperparameters: Passed to the class; an unknown one -> TypeError.
+
+    Returns:
+        The optimiser.
+
+    Raises:
+        ValueError: Unknown name or bad value; TypeError: unknown hyperparameter.
+    """
+    return get_optimizer_class(name)(dim, lower, upper, seed, **hyperparameters)
+
+
+def optimizer_from_state_dict(state: dict[str, Any]) -> Optimizer:
+    """Re-create an optimiser from `state_dict()` output (its "name" picks the class)."""
+    return get_optimizer_class(state["name"]).from_state_dict(state)
