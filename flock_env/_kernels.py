@@ -1,12 +1,19 @@
 """Compiled (numba) kernels of synchronous BOIDS frames. Private: use `flock_env.dynamics`.
 
 `run_metric` and `run_topological` advance B flocks of N agents by `n_frames`
-frames. Inside, the state is held as separate coordinate arrays (structure of
-arrays, each (B, N)) so that the inner loop over the other agents j reads
-contiguous memory and compiles to SIMD code. The work of one frame is split
-over agents (a flat prange over B x N); every agent's new state depends only on
-the previous frame, so the result does not depend on the number of threads or
-on how many flocks share the batch.
+frames. Inside, the state is one array S (2, 6, B, N): two buffers (frame f
+reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
+vx, vy, vz (structure of arrays), so that the inner loop over the other agents j
+reads contiguous memory and compiles to SIMD code.
+
+One function updates one agent (`_metric_agent`, `_topological_agent`); three
+drivers only differ in how they loop over it:
+    "flocks": a prange over flocks, each thread running all frames of its flocks
+              (one parallel region per call; the default when B >= 2),
+    "agents": a prange over the agents of every frame (for one large flock),
+    "serial": plain loops (one thread, or one small flock).
+Every agent's new state depends only on the previous frame, so all three give
+bit-identical results, for any number of threads and any batch size.
 
 Interface arrays are float64 and C-contiguous:
     X, V  (B, N, 3)  positions in m, velocities in m per frame
@@ -51,83 +58,27 @@ def _heading(
 
 
 # ----------------------------------------------------------------------------------
-# Layout and per-frame statistics
+# Per-flock statistics
 # ----------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _split(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(B, N, 3) -> three contiguous (B, N) coordinate arrays."""
-    return (
-        np.ascontiguousarray(A[:, :, 0]),
-        np.ascontiguousarray(A[:, :, 1]),
-        np.ascontiguousarray(A[:, :, 2]),
-    )
-
-
-@njit(cache=True)
-def _join(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Three (B, N) coordinate arrays -> one (B, N, 3) array."""
-    B, N = x.shape
-    out = np.empty((B, N, 3))
-    out[:, :, 0] = x
-    out[:, :, 1] = y
-    out[:, :, 2] = z
-    return out
-
-
-@njit(parallel=True, cache=True)
-def _speeds(vx: np.ndarray, vy: np.ndarray, vz: np.ndarray, sp: np.ndarray) -> None:
-    """sp[b, i] = |V_i| in m per frame."""
-    B, N = vx.shape
-    for k in prange(B * N):
-        b = k // N
-        i = k - b * N
-        sp[b, i] = math.sqrt(vx[b, i] ** 2 + vy[b, i] ** 2 + vz[b, i] ** 2)
-
-
-@njit(cache=True)
-def _radius_into(x: np.ndarray, y: np.ndarray, z: np.ndarray, out: np.ndarray, col: int) -> None:
-    """out[b, col] = max_i |X_i - mean X| in m for each flock b (sequential per flock)."""
-    B, N = x.shape
-    for b in range(B):
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        for i in range(N):
-            cx += x[b, i]
-            cy += y[b, i]
-            cz += z[b, i]
-        cx /= N
-        cy /= N
-        cz /= N
-        r2 = 0.0
-        for i in range(N):
-            d2 = (x[b, i] - cx) ** 2 + (y[b, i] - cy) ** 2 + (z[b, i] - cz) ** 2
-            if d2 > r2:
-                r2 = d2
-        out[b, col] = math.sqrt(r2)
-
-
-@njit(inline="always", fastmath=_FAST)
-def _distances_row(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray, b: int, i: int, row: np.ndarray
-) -> None:
+@njit(cache=True, fastmath=_FAST)
+def _distances_row(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> None:
     """row[j] = |X_j - X_i|^2 in m^2 for every j of flock b (row[i] = 0)."""
-    xb = x[b]
-    yb = y[b]
-    zb = z[b]
-    xi = xb[i]
-    yi = yb[i]
-    zi = zb[i]
-    for j in range(xb.shape[0]):
-        dx = xb[j] - xi
-        dy = yb[j] - yi
-        dz = zb[j] - zi
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    xi = x[i]
+    yi = y[i]
+    zi = z[i]
+    for j in range(x.shape[0]):
+        dx = x[j] - xi
+        dy = y[j] - yi
+        dz = z[j] - zi
         row[j] = dx * dx + dy * dy + dz * dz
 
 
-@njit(inline="always", fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def _nearest_other(row: np.ndarray, i: int) -> tuple[float, int]:
     """(smallest row[j] over j != i, its index j; the lowest index on ties).
 
@@ -148,19 +99,55 @@ def _nearest_other(row: np.ndarray, i: int) -> tuple[float, int]:
     return best, j1
 
 
-@njit(parallel=True, cache=True, fastmath=_FAST)
-def _nearest_distance(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray, rows: np.ndarray, nn: np.ndarray
-) -> None:
-    """nn[b, i] = distance in m from agent i to its nearest other agent."""
-    B, N = x.shape
-    for k in prange(B * N):
-        b = k // N
-        i = k - b * N
-        row = rows[numba.get_thread_id()]
-        _distances_row(x, y, z, b, i, row)
-        best, _ = _nearest_other(row, i)
-        nn[b, i] = math.sqrt(best)
+@njit(cache=True)
+def _flock_stats(S: np.ndarray, src: int, b: int, sp: np.ndarray, com: np.ndarray) -> None:
+    """Speeds sp[b, i] = |V_i| (m per frame) and centre of mass com[b] (m) of flock b."""
+    N = S.shape[3]
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    for i in range(N):
+        vx = S[src, 3, b, i]
+        vy = S[src, 4, b, i]
+        vz = S[src, 5, b, i]
+        sp[b, i] = math.sqrt(vx * vx + vy * vy + vz * vz)
+        cx += S[src, 0, b, i]
+        cy += S[src, 1, b, i]
+        cz += S[src, 2, b, i]
+    com[b, 0] = cx / N
+    com[b, 1] = cy / N
+    com[b, 2] = cz / N
+
+
+@njit(cache=True)
+def _radius(S: np.ndarray, src: int, b: int) -> float:
+    """max_i |X_i - mean X| in m of flock b."""
+    N = S.shape[3]
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    for i in range(N):
+        cx += S[src, 0, b, i]
+        cy += S[src, 1, b, i]
+        cz += S[src, 2, b, i]
+    cx /= N
+    cy /= N
+    cz /= N
+    r2 = 0.0
+    for i in range(N):
+        d2 = (S[src, 0, b, i] - cx) ** 2 + (S[src, 1, b, i] - cy) ** 2
+        d2 += (S[src, 2, b, i] - cz) ** 2
+        if d2 > r2:
+            r2 = d2
+    return math.sqrt(r2)
+
+
+@njit(cache=True)
+def _nearest(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> float:
+    """Distance in m from agent i of flock b to its nearest other agent."""
+    _distances_row(S, src, b, i, row)
+    best, _ = _nearest_other(row, i)
+    return math.sqrt(best)
 
 
 # ----------------------------------------------------------------------------------
@@ -168,35 +155,25 @@ def _nearest_distance(
 # ----------------------------------------------------------------------------------
 
 
-@njit(inline="always", fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def _metric_sums(
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    vz: np.ndarray,
-    sp: np.ndarray,
-    b: int,
-    i: int,
-    R2: float,
-    row: np.ndarray,
+    S: np.ndarray, src: int, sp: np.ndarray, b: int, i: int, R2: float, row: np.ndarray
 ) -> tuple[float, float, float, float, float, float, float, float]:
     """Sums over N_i = {j : r_ij < R}, i included, and the squared distances into row.
 
     Returns (count, sum dx, sum dy, sum dz, sum vx, sum vy, sum vz, sum |V_j|).
     The selection is a 0/1 weight rather than a branch so that the loop vectorises.
     """
-    xb = x[b]
-    yb = y[b]
-    zb = z[b]
-    vxb = vx[b]
-    vyb = vy[b]
-    vzb = vz[b]
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    vx = S[src, 3, b]
+    vy = S[src, 4, b]
+    vz = S[src, 5, b]
     spb = sp[b]
-    xi = xb[i]
-    yi = yb[i]
-    zi = zb[i]
+    xi = x[i]
+    yi = y[i]
+    zi = z[i]
     cnt = 0.0
     cx = 0.0
     cy = 0.0
@@ -205,10 +182,10 @@ def _metric_sums(
     ay = 0.0
     az = 0.0
     spd = 0.0
-    for j in range(xb.shape[0]):
-        dx = xb[j] - xi
-        dy = yb[j] - yi
-        dz = zb[j] - zi
+    for j in range(x.shape[0]):
+        dx = x[j] - xi
+        dy = y[j] - yi
+        dz = z[j] - zi
         d2 = dx * dx + dy * dy + dz * dz
         row[j] = d2
         w = 1.0 if d2 < R2 else 0.0
@@ -216,81 +193,72 @@ def _metric_sums(
         cx += w * dx
         cy += w * dy
         cz += w * dz
-        ax += w * vxb[j]
-        ay += w * vyb[j]
-        az += w * vzb[j]
+        ax += w * vx[j]
+        ay += w * vy[j]
+        az += w * vz[j]
         spd += w * spb[j]
     return cnt, cx, cy, cz, ax, ay, az, spd
 
 
-@njit(parallel=True, cache=True, fastmath=_FAST)
-def _metric_frame(
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    vz: np.ndarray,
+@njit(cache=True, fastmath=_FAST)
+def _metric_agent(
+    S: np.ndarray,
+    src: int,
     sp: np.ndarray,
     J: np.ndarray,
+    b: int,
+    i: int,
     R: float,
     R0: float,
     eta: float,
-    out: np.ndarray,
-    nn: np.ndarray,
-    rows: np.ndarray,
-) -> None:
-    """One frame of the metric model from the state (x..vz, sp) into out (6, B, N).
+    row: np.ndarray,
+) -> float:
+    """Write agent i of flock b at the next frame into S[1 - src] (metric model).
 
-    out holds the new x, y, z, vx, vy, vz. nn[b, i] receives agent i's
-    nearest-neighbour distance in m in the input state.
+    Returns agent i's nearest-neighbour distance in m in the input state.
     """
-    B, N = x.shape
-    for k in prange(B * N):
-        b = k // N
-        i = k - b * N
-        row = rows[numba.get_thread_id()]
-        cnt, cx, cy, cz, ax, ay, az, spd = _metric_sums(x, y, z, vx, vy, vz, sp, b, i, R * R, row)
-        best, j1 = _nearest_other(row, i)
-        dmin = math.sqrt(best)
-        nn[b, i] = dmin
-        xi = x[b, i]
-        yi = y[b, i]
-        zi = z[b, i]
-        # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric)
-        ucx, ucy, ucz = _unit(cx / cnt, cy / cnt, cz / cnt)
-        # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
-        uax, uay, uaz = _unit(ax, ay, az)
-        # v_S = -unit(X_j1 - X_i) if r_i,j1 < R0, else 0  (eq:VS_metric_mod)
-        usx = 0.0
-        usy = 0.0
-        usz = 0.0
-        if j1 >= 0 and dmin < R0:
-            sx, sy, sz = _unit(x[b, j1] - xi, y[b, j1] - yi, z[b, j1] - zi)
-            usx = -sx
-            usy = -sy
-            usz = -sz
-        j_c = J[b, i, 0]
-        j_a = J[b, i, 1]
-        j_s = J[b, i, 2]
-        # b = J1 v_C + J2 v_A + J3 v_S;  e = unit(unit(b) + eta unit(V_i))
-        ex, ey, ez = _heading(
-            j_c * ucx + j_a * uax + j_s * usx,
-            j_c * ucy + j_a * uay + j_s * usy,
-            j_c * ucz + j_a * uaz + j_s * usz,
-            vx[b, i],
-            vy[b, i],
-            vz[b, i],
-            eta,
-        )
-        # |V_i(l+1)| = mean_{N_i} |V_j(l)|;  X_i(l+1) = X_i(l) + V_i(l+1)
-        s = spd / cnt
-        out[3, b, i] = s * ex
-        out[4, b, i] = s * ey
-        out[5, b, i] = s * ez
-        out[0, b, i] = xi + s * ex
-        out[1, b, i] = yi + s * ey
-        out[2, b, i] = zi + s * ez
+    dst = 1 - src
+    cnt, cx, cy, cz, ax, ay, az, spd = _metric_sums(S, src, sp, b, i, R * R, row)
+    best, j1 = _nearest_other(row, i)
+    dmin = math.sqrt(best)
+    xi = S[src, 0, b, i]
+    yi = S[src, 1, b, i]
+    zi = S[src, 2, b, i]
+    # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric)
+    ucx, ucy, ucz = _unit(cx / cnt, cy / cnt, cz / cnt)
+    # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
+    uax, uay, uaz = _unit(ax, ay, az)
+    # v_S = -unit(X_j1 - X_i) if r_i,j1 < R0, else 0  (eq:VS_metric_mod)
+    usx = 0.0
+    usy = 0.0
+    usz = 0.0
+    if j1 >= 0 and dmin < R0:
+        sx, sy, sz = _unit(S[src, 0, b, j1] - xi, S[src, 1, b, j1] - yi, S[src, 2, b, j1] - zi)
+        usx = -sx
+        usy = -sy
+        usz = -sz
+    j_c = J[b, i, 0]
+    j_a = J[b, i, 1]
+    j_s = J[b, i, 2]
+    # b = J1 v_C + J2 v_A + J3 v_S;  e = unit(unit(b) + eta unit(V_i))
+    ex, ey, ez = _heading(
+        j_c * ucx + j_a * uax + j_s * usx,
+        j_c * ucy + j_a * uay + j_s * usy,
+        j_c * ucz + j_a * uaz + j_s * usz,
+        S[src, 3, b, i],
+        S[src, 4, b, i],
+        S[src, 5, b, i],
+        eta,
+    )
+    # |V_i(l+1)| = mean_{N_i} |V_j(l)|;  X_i(l+1) = X_i(l) + V_i(l+1)
+    s = spd / cnt
+    S[dst, 3, b, i] = s * ex
+    S[dst, 4, b, i] = s * ey
+    S[dst, 5, b, i] = s * ez
+    S[dst, 0, b, i] = xi + s * ex
+    S[dst, 1, b, i] = yi + s * ey
+    S[dst, 2, b, i] = zi + s * ez
+    return dmin
 
 
 # ----------------------------------------------------------------------------------
@@ -298,7 +266,7 @@ def _metric_frame(
 # ----------------------------------------------------------------------------------
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np.ndarray) -> None:
     """dist[:n_c], idx[:n_c] = the n_c smallest row[j], j != i, ascending.
 
@@ -322,119 +290,130 @@ def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np
                 m += 1
 
 
-@njit(parallel=True, cache=True, fastmath=_FAST)
-def _topological_frame(
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
-    vz: np.ndarray,
+@njit(cache=True, fastmath=_FAST)
+def _topological_agent(
+    S: np.ndarray,
+    src: int,
     sp: np.ndarray,
+    com: np.ndarray,
     J: np.ndarray,
     r0: np.ndarray,
+    b: int,
+    i: int,
     n_c: int,
     R0: float,
     nearest_separation: bool,
     eta: float,
-    out: np.ndarray,
-    nn: np.ndarray,
-    rows: np.ndarray,
-    dists: np.ndarray,
-    idxs: np.ndarray,
-) -> None:
-    """One frame of the topological model from the state into out (6, B, N).
+    row: np.ndarray,
+    dist: np.ndarray,
+    idx: np.ndarray,
+) -> float:
+    """Write agent i of flock b at the next frame into S[1 - src] (topological model).
 
-    rows (threads, N), dists (threads, n_c) and idxs (threads, n_c) are scratch.
+    row (N,), dist (n_c,) and idx (n_c,) are scratch. Returns agent i's
+    nearest-neighbour distance in m in the input state.
     """
-    B, N = x.shape
-    # Centre of mass of each flock, for the global cohesion v_GC.
-    com = np.zeros((B, 3))
-    for b in range(B):
-        for i in range(N):
-            com[b, 0] += x[b, i]
-            com[b, 1] += y[b, i]
-            com[b, 2] += z[b, i]
-    com /= N
-    for k in prange(B * N):
-        b = k // N
-        i = k - b * N
-        t = numba.get_thread_id()
-        row = rows[t]
-        dist = dists[t]
-        idx = idxs[t]
-        _distances_row(x, y, z, b, i, row)
-        _select_nearest(row, i, n_c, dist, idx)  # T_i: the n_c nearest others
-        nn[b, i] = math.sqrt(dist[0])
-        xi = x[b, i]
-        yi = y[b, i]
-        zi = z[b, i]
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        sx = 0.0
-        sy = 0.0
-        sz = 0.0
-        spd = 0.0
-        n_in = 0
-        ri = abs(r0[b, i])
-        for n in range(n_c):
-            j = idx[n]
-            dx = x[b, j] - xi
-            dy = y[b, j] - yi
-            dz = z[b, j] - zi
-            cx += dx
-            cy += dy
-            cz += dz
-            ax += vx[b, j]
-            ay += vy[b, j]
-            az += vz[b, j]
-            # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod)
-            if math.sqrt(dist[n]) < ri * (n + 1.0) ** (1.0 / 3.0):
-                sx += dx
-                sy += dy
-                sz += dz
-                spd += sp[b, j]
-                n_in += 1
-        if nearest_separation and math.sqrt(dist[0]) < R0:
-            # Non-faithful option: the metric model's nearest-neighbour separation
-            # added to the topological sum (docs/MODEL.md).
-            j = idx[0]
-            sx += x[b, j] - xi
-            sy += y[b, j] - yi
-            sz += z[b, j] - zi
-        # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VC_topo, with the mean: SPEC section 3)
-        utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
-        # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
-        uax, uay, uaz = _unit(ax, ay, az)
-        # v_MS = -unit(sum_n Theta(...) (X_j(n) - X_i))  (eq:VS_topo_mod)
-        umx, umy, umz = _unit(sx, sy, sz)
-        # v_GC = unit(mean_all X_j - X_i)  (eq:VGC_topo, with the mean)
-        ugx, ugy, ugz = _unit(com[b, 0] - xi, com[b, 1] - yi, com[b, 2] - zi)
-        j1 = J[b, i, 0]
-        j2 = J[b, i, 1]
-        j3 = J[b, i, 2]
-        j4 = J[b, i, 3]
-        ex, ey, ez = _heading(
-            j1 * utx + j2 * uax - j3 * umx + j4 * ugx,
-            j1 * uty + j2 * uay - j3 * umy + j4 * ugy,
-            j1 * utz + j2 * uaz - j3 * umz + j4 * ugz,
-            vx[b, i],
-            vy[b, i],
-            vz[b, i],
-            eta,
-        )
-        # Speed: mean |V_j(n)| over the neighbours inside R_n; none: keep own speed.
-        s = spd / n_in if n_in > 0 else sp[b, i]
-        out[3, b, i] = s * ex
-        out[4, b, i] = s * ey
-        out[5, b, i] = s * ez
-        out[0, b, i] = xi + s * ex
-        out[1, b, i] = yi + s * ey
-        out[2, b, i] = zi + s * ez
+    dst = 1 - src
+    _distances_row(S, src, b, i, row)
+    _select_nearest(row, i, n_c, dist, idx)  # T_i: the n_c nearest others
+    xi = S[src, 0, b, i]
+    yi = S[src, 1, b, i]
+    zi = S[src, 2, b, i]
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    spd = 0.0
+    n_in = 0
+    ri = abs(r0[b, i])
+    for n in range(n_c):
+        j = idx[n]
+        dx = S[src, 0, b, j] - xi
+        dy = S[src, 1, b, j] - yi
+        dz = S[src, 2, b, j] - zi
+        cx += dx
+        cy += dy
+        cz += dz
+        ax += S[src, 3, b, j]
+        ay += S[src, 4, b, j]
+        az += S[src, 5, b, j]
+        # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod)
+        if math.sqrt(dist[n]) < ri * (n + 1.0) ** (1.0 / 3.0):
+            sx += dx
+            sy += dy
+            sz += dz
+            spd += sp[b, j]
+            n_in += 1
+    if nearest_separation and math.sqrt(dist[0]) < R0:
+        # Non-faithful option: the metric model's nearest-neighbour separation
+        # added to the topological sum (docs/MODEL.md).
+        j = idx[0]
+        sx += S[src, 0, b, j] - xi
+        sy += S[src, 1, b, j] - yi
+        sz += S[src, 2, b, j] - zi
+    # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VC_topo, with the mean: SPEC section 3)
+    utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
+    # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
+    uax, uay, uaz = _unit(ax, ay, az)
+    # v_MS = -unit(sum_n Theta(...) (X_j(n) - X_i))  (eq:VS_topo_mod)
+    umx, umy, umz = _unit(sx, sy, sz)
+    # v_GC = unit(mean_all X_j - X_i)  (eq:VGC_topo, with the mean)
+    ugx, ugy, ugz = _unit(com[b, 0] - xi, com[b, 1] - yi, com[b, 2] - zi)
+    j1 = J[b, i, 0]
+    j2 = J[b, i, 1]
+    j3 = J[b, i, 2]
+    j4 = J[b, i, 3]
+    ex, ey, ez = _heading(
+        j1 * utx + j2 * uax - j3 * umx + j4 * ugx,
+        j1 * uty + j2 * uay - j3 * umy + j4 * ugy,
+        j1 * utz + j2 * uaz - j3 * umz + j4 * ugz,
+        S[src, 3, b, i],
+        S[src, 4, b, i],
+        S[src, 5, b, i],
+        eta,
+    )
+    # Speed: mean |V_j(n)| over the neighbours inside R_n; none: keep own speed.
+    s = spd / n_in if n_in > 0 else sp[b, i]
+    S[dst, 3, b, i] = s * ex
+    S[dst, 4, b, i] = s * ey
+    S[dst, 5, b, i] = s * ez
+    S[dst, 0, b, i] = xi + s * ex
+    S[dst, 1, b, i] = yi + s * ey
+    S[dst, 2, b, i] = zi + s * ez
+    return math.sqrt(dist[0])
+
+
+@njit(cache=True)
+def _agent(
+    model: int,
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    com: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    b: int,
+    i: int,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    row: np.ndarray,
+    dist: np.ndarray,
+    idx: np.ndarray,
+) -> float:
+    """Advance agent i of flock b by one frame: model 0 metric, 1 topological."""
+    if model == 0:
+        return _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
+    return _topological_agent(
+        S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta, row, dist, idx
+    )
 
 
 # ----------------------------------------------------------------------------------
@@ -443,7 +422,176 @@ def _topological_frame(
 
 
 @njit(cache=True)
-def _run(
+def _advance_flock(
+    model: int,
+    S: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    b: int,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    n_frames: int,
+    min_nn: np.ndarray,
+    radius: np.ndarray,
+    sp: np.ndarray,
+    com: np.ndarray,
+    row: np.ndarray,
+    dist: np.ndarray,
+    idx: np.ndarray,
+) -> None:
+    """Run all n_frames frames of flock b serially."""
+    N = S.shape[3]
+    for f in range(n_frames):
+        src = f % 2
+        _flock_stats(S, src, b, sp, com)
+        dmin = np.inf
+        for i in range(N):
+            d = _agent(
+                model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
+                row, dist, idx,
+            )  # fmt: skip
+            dmin = min(dmin, d)
+        if f > 0:  # dmin describes the input state, i.e. the state after frame f - 1
+            min_nn[b, f - 1] = dmin
+        radius[b, f] = _radius(S, 1 - src, b)
+    if n_frames > 0:
+        last = n_frames % 2
+        dmin = np.inf
+        for i in range(N):
+            dmin = min(dmin, _nearest(S, last, b, i, row))
+        min_nn[b, n_frames - 1] = dmin
+
+
+@njit(parallel=True, cache=True)
+def _run_by_flock(
+    model: int,
+    S: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    n_frames: int,
+    min_nn: np.ndarray,
+    radius: np.ndarray,
+    sp: np.ndarray,
+    com: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+) -> None:
+    """Driver "flocks": each thread runs every frame of its share of the flocks."""
+    for b in prange(S.shape[2]):
+        t = numba.get_thread_id()
+        _advance_flock(
+            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
+            min_nn, radius, sp, com, rows[t], dists[t], idxs[t],
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _run_serial(
+    model: int,
+    S: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    n_frames: int,
+    min_nn: np.ndarray,
+    radius: np.ndarray,
+    sp: np.ndarray,
+    com: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+) -> None:
+    """Driver "serial": one thread, flock after flock."""
+    for b in range(S.shape[2]):
+        _advance_flock(
+            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
+            min_nn, radius, sp, com, rows[0], dists[0], idxs[0],
+        )  # fmt: skip
+
+
+@njit(parallel=True, cache=True)
+def _run_by_agent(
+    model: int,
+    S: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    n_frames: int,
+    min_nn: np.ndarray,
+    radius: np.ndarray,
+    sp: np.ndarray,
+    com: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+) -> None:
+    """Driver "agents": every frame is split over all B x N agents."""
+    B = S.shape[2]
+    N = S.shape[3]
+    nn = np.empty((B, N))
+    for f in range(n_frames):
+        src = f % 2
+        for b in range(B):
+            _flock_stats(S, src, b, sp, com)
+        for k in prange(B * N):
+            b = k // N
+            i = k - b * N
+            t = numba.get_thread_id()
+            nn[b, i] = _agent(
+                model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
+                rows[t], dists[t], idxs[t],
+            )  # fmt: skip
+        for b in range(B):
+            if f > 0:
+                min_nn[b, f - 1] = nn[b].min()
+            radius[b, f] = _radius(S, 1 - src, b)
+    if n_frames > 0:
+        last = n_frames % 2
+        for k in prange(B * N):
+            b = k // N
+            i = k - b * N
+            nn[b, i] = _nearest(S, last, b, i, rows[numba.get_thread_id()])
+        for b in range(B):
+            min_nn[b, n_frames - 1] = nn[b].min()
+
+
+# ----------------------------------------------------------------------------------
+# Entry points
+# ----------------------------------------------------------------------------------
+
+#: One flock with at least this many agents is split over threads agent by agent.
+AGENT_SPLIT_MIN_N = 400
+
+DRIVERS = ("auto", "flocks", "agents", "serial")
+
+
+def choose_driver(B: int, N: int, threads: int) -> str:
+    """The driver "auto" picks: serial for one thread or one small flock, else parallel."""
+    if threads <= 1:
+        return "serial"
+    if B >= 2:
+        return "flocks"
+    return "agents" if N >= AGENT_SPLIT_MIN_N else "serial"
+
+
+def run(
     model: int,
     X: np.ndarray,
     V: np.ndarray,
@@ -455,80 +603,38 @@ def _run(
     n_c: int,
     nearest_separation: bool,
     n_frames: int,
-    min_nn: np.ndarray,
-    radius: np.ndarray,
-    threads: int,
-) -> tuple[np.ndarray, np.ndarray]:
+    driver: str = "auto",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance model 0 (metric) or 1 (topological) by n_frames frames.
 
-    threads bounds numba's thread ids (the size of the scratch rows).
+    Returns (X, V, min_nn (B, n_frames), radius (B, n_frames)).
     """
     B, N, _ = X.shape
-    a = np.empty((6, B, N))
-    a[0], a[1], a[2] = _split(X)
-    a[3], a[4], a[5] = _split(V)
-    c = np.empty_like(a)
-    sp = np.empty((B, N))
-    nn = np.empty((B, N))
-    rows = np.empty((threads, N))
-    dists = np.empty((threads, max(n_c, 1)))
-    idxs = np.zeros((threads, max(n_c, 1)), dtype=np.int64)
-    for f in range(n_frames):
-        _speeds(a[3], a[4], a[5], sp)
-        if model == 0:
-            _metric_frame(a[0], a[1], a[2], a[3], a[4], a[5], sp, J, R, R0, eta, c, nn, rows)
-        else:
-            _topological_frame(
-                a[0], a[1], a[2], a[3], a[4], a[5], sp, J, r0, n_c, R0,
-                nearest_separation, eta, c, nn, rows, dists, idxs,
-            )  # fmt: skip
-        if f > 0:  # nn describes the input state, i.e. the state after frame f - 1
-            for b in range(B):
-                min_nn[b, f - 1] = nn[b].min()
-        _radius_into(c[0], c[1], c[2], radius, f)
-        a, c = c, a
-    if n_frames > 0:
-        _nearest_distance(a[0], a[1], a[2], rows, nn)
-        for b in range(B):
-            min_nn[b, n_frames - 1] = nn[b].min()
-    return _join(a[0], a[1], a[2]), _join(a[3], a[4], a[5])
-
-
-def _threads() -> int:
-    """The largest number of threads numba may use (an upper bound of its thread ids)."""
-    return int(numba.config.NUMBA_NUM_THREADS)
-
-
-def run_metric(
-    X: np.ndarray,
-    V: np.ndarray,
-    J: np.ndarray,
-    R: float,
-    R0: float,
-    eta: float,
-    n_frames: int,
-    min_nn: np.ndarray,
-    radius: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Advance the metric model by n_frames; fill min_nn and radius (B, n_frames)."""
-    r0 = np.zeros((1, 1))
-    return _run(0, X, V, J, r0, R, R0, eta, 0, False, n_frames, min_nn, radius, _threads())
-
-
-def run_topological(
-    X: np.ndarray,
-    V: np.ndarray,
-    J: np.ndarray,
-    r0: np.ndarray,
-    n_c: int,
-    R0: float,
-    nearest_separation: bool,
-    eta: float,
-    n_frames: int,
-    min_nn: np.ndarray,
-    radius: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Advance the topological model by n_frames; fill min_nn and radius (B, n_frames)."""
-    return _run(
-        1, X, V, J, r0, 0.0, R0, eta, n_c, nearest_separation, n_frames, min_nn, radius, _threads()
-    )
+    threads = numba.get_num_threads()
+    if driver == "auto":
+        driver = choose_driver(B, N, threads)
+    S = np.empty((2, 6, B, N))
+    S[0, :3] = np.moveaxis(X, 2, 0)
+    S[0, 3:] = np.moveaxis(V, 2, 0)
+    min_nn = np.empty((B, n_frames))
+    radius = np.empty((B, n_frames))
+    # Scratch rows indexed by numba's thread id, which is below NUMBA_NUM_THREADS.
+    slots = int(numba.config.NUMBA_NUM_THREADS)
+    k = max(n_c, 1)
+    args = (
+        model, S, J, r0, R, R0, eta, n_c, nearest_separation, n_frames, min_nn, radius,
+        np.empty((B, N)), np.empty((B, 3)), np.empty((slots, N)), np.empty((slots, k)),
+        np.zeros((slots, k), dtype=np.int64),
+    )  # fmt: skip
+    if driver == "flocks":
+        _run_by_flock(*args)
+    elif driver == "agents":
+        _run_by_agent(*args)
+    elif driver == "serial":
+        _run_serial(*args)
+    else:
+        raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
+    last = S[n_frames % 2]
+    X_out = np.ascontiguousarray(np.moveaxis(last[:3], 0, 2))
+    V_out = np.ascontiguousarray(np.moveaxis(last[3:], 0, 2))
+    return X_out, V_out, min_nn, radius

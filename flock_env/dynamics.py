@@ -219,6 +219,8 @@ def simulate(
     params: FlockParams,
     n_frames: int,
     r0: npt.ArrayLike | None = None,
+    *,
+    driver: str = "auto",
 ) -> FrameRun:
     """Advance B flocks by `n_frames` synchronous frames in compiled code.
 
@@ -229,6 +231,11 @@ def simulate(
         params: MetricParams or TopologicalParams; chooses the model.
         n_frames: Frames to run (>= 0).
         r0: (B, N) per-agent separation radius base in m; topological model only.
+        driver: How the work is split over numba's threads: "flocks" (each thread
+            runs whole flocks), "agents" (every frame split over agents), "serial",
+            or "auto" (serial for one thread or one flock of fewer than 400 agents,
+            "flocks" for B >= 2, "agents" for one large flock). All give
+            bit-identical results; see docs/PERFORMANCE.md.
 
     Returns:
         FrameRun(X, V, min_nn (B, n_frames), radius (B, n_frames)). The inputs are
@@ -238,23 +245,22 @@ def simulate(
     B, N, _ = Xa.shape
     if int(n_frames) != n_frames or n_frames < 0:
         raise ValueError(f"n_frames must be an integer >= 0, got {n_frames!r}")
-    n = int(n_frames)
-    min_nn = np.empty((B, n))
-    radius = np.empty((B, n))
+    if driver not in _kernels.DRIVERS:
+        raise ValueError(f"driver must be one of {_kernels.DRIVERS}, got {driver!r}")
     if isinstance(params, MetricParams):
-        Ja = _check_weights(J, B, N, 3)
-        Xo, Vo = _kernels.run_metric(Xa, Va, Ja, params.R, params.R0, params.eta, n, min_nn, radius)
+        model, Ja, r = 0, _check_weights(J, B, N, 3), np.zeros((B, N))
+        n_c, R = 0, params.R
     elif isinstance(params, TopologicalParams):
-        Ja = _check_weights(J, B, N, 4)
-        r = _check_r0(r0, B, N)
-        if params.n_c > N - 1:
-            raise ValueError(f"n_c={params.n_c} needs at least n_c + 1 agents, got N={N}")
-        Xo, Vo = _kernels.run_topological(
-            Xa, Va, Ja, r, params.n_c, params.R0, params.nearest_separation, params.eta,
-            n, min_nn, radius,
-        )  # fmt: skip
+        model, Ja, r = 1, _check_weights(J, B, N, 4), _check_r0(r0, B, N)
+        n_c, R = params.n_c, 0.0
+        if n_c > N - 1:
+            raise ValueError(f"n_c={n_c} needs at least n_c + 1 agents, got N={N}")
     else:
         raise TypeError(f"params must be MetricParams or TopologicalParams, got {type(params)}")
+    nearest = bool(getattr(params, "nearest_separation", False))
+    Xo, Vo, min_nn, radius = _kernels.run(
+        model, Xa, Va, Ja, r, R, params.R0, params.eta, n_c, nearest, int(n_frames), driver
+    )
     return FrameRun(Xo, Vo, min_nn, radius)
 
 
