@@ -1,0 +1,243 @@
+"""The batched episode core of the Gymnasium envs: B flocks' state, clock and rewards.
+
+`FlockEnv` is the B = 1 case of `FlockBatch` and `FlockVectorEnv` its B = num_envs
+case, so the step logic exists once. The core owns only state (X, V, r0, the
+clock, the last action, the running statistics of gamma) and the env settings;
+the physics is `flock_env.dynamics` (through `flock_env.observation.advance_interval`,
+the one place where an interval is simulated and measured) and the measurements
+are `flock_env.measures`. Random numbers are drawn only at reset, each flock from
+its own `numpy.random.Generator`, which the caller (the env) owns.
+
+Shapes: B flocks (or m <= B selected flocks), N agents, K weights (3 metric,
+4 topological). X, V (B, N, 3) in m and m per frame; r0 (B, N) in m.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from flock_env import measures
+from flock_env.dynamics import initial_state, simulate
+from flock_env.envs import features
+from flock_env.envs.settings import ISOTROPIC, EnvSettings, Params, check_int
+from flock_env.observation import advance_interval
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Rewards and episode ends of the stepped flocks (m of them).
+
+    Attributes:
+        reward: (m,) float64, always finite.
+        terminated: (m,) bool, an event that is checked happened during the step.
+        truncated: (m,) bool, the episode reached its last step.
+    """
+
+    reward: FloatArray
+    terminated: BoolArray
+    truncated: BoolArray
+
+
+class FlockBatch:
+    """B independent flock episodes advanced together.
+
+    Args:
+        settings: The validated env settings.
+        num_flocks: B >= 1.
+        max_steps: Steps after which an episode is truncated (default params.n_samples).
+
+    Attributes (all with leading dimension B; read them, do not write):
+        X, V: (B, N, 3) positions in m and velocities in m per frame.
+        r0: (B, N) separation radius base in m (topological), else None.
+        steps: (B,) steps taken in the current episode.
+        action: (B, K) or (B, N, K) the last (clipped) action; zeros after reset.
+        gamma: (B, n_profile) gamma_t(n) of the current state with dropped samples
+            filled (see `step`).
+        dropped: (B, n_max) dropped samples of gamma_t(n) in the current episode.
+        collided, broke_up: (B,) whether the event happened during the last step.
+        min_nn: (B,) smallest nearest-neighbour distance in m over the last step's
+            frames (of the initial state after reset).
+        radius: (B,) largest flock radius in m over the last step's frames.
+        polarization: (B,) polarisation of the current state.
+    """
+
+    def __init__(self, settings: EnvSettings, num_flocks: int, max_steps: int | None = None):
+        p = settings.params
+        self.settings = settings
+        self.params: Params = p
+        self.num_flocks = check_int(num_flocks, "num_envs", 1, 2**31)
+        self.max_steps = (
+            p.n_samples if max_steps is None else check_int(max_steps, "max_steps", 1, 2**62)
+        )
+        B, N = self.num_flocks, p.n_agents
+        self.X: FloatArray = np.zeros((B, N, 3))
+        self.V: FloatArray = np.zeros((B, N, 3))
+        self.r0: FloatArray | None = np.zeros((B, N)) if settings.model == "topological" else None
+        self.steps: IntArray = np.zeros(B, dtype=np.int64)
+        self.action: FloatArray = np.zeros((B, *settings.action_shape))
+        self.gamma: FloatArray = np.full((B, settings.n_profile), ISOTROPIC)
+        self.dropped: IntArray = np.zeros((B, settings.n_max), dtype=np.int64)
+        self.collided: BoolArray = np.zeros(B, dtype=bool)
+        self.broke_up: BoolArray = np.zeros(B, dtype=bool)
+        self.min_nn: FloatArray = np.zeros(B)
+        self.radius: FloatArray = np.zeros(B)
+        self.polarization: FloatArray = np.zeros(B)
+        # Running sum and count of the valid gamma_t(n) samples of the episode.
+        self._gamma_sum: FloatArray = np.zeros((B, settings.n_profile))
+        self._gamma_count: IntArray = np.zeros((B, settings.n_profile), dtype=np.int64)
+
+    # ------------------------------------------------------------------ reset
+
+    def reset(
+        self,
+        idx: npt.NDArray[np.intp],
+        rngs: Sequence[np.random.Generator],
+        heading: FloatArray | None = None,
+    ) -> None:
+        """Start new episodes for the flocks idx.
+
+        Flock idx[j] is drawn by `initial_state(params, 1, rngs[j], heading[j])`,
+        so it depends only on its own generator (not on B or on the other flocks).
+
+        Args:
+            idx: (m,) flock indices.
+            rngs: m generators, one per flock.
+            heading: None or (m, 3) fixed initial headings.
+        """
+        p = self.params
+        for j, k in enumerate(idx):
+            h = None if heading is None else heading[j]
+            state = initial_state(p, 1, rngs[j], heading=h)
+            self.X[k] = state[0][0]
+            self.V[k] = state[1][0]
+            if self.r0 is not None:
+                self.r0[k] = state[2][0]
+        X, V = self.X[idx], self.V[idx]
+        self.steps[idx] = 0
+        self.action[idx] = 0.0
+        self._gamma_sum[idx] = 0.0
+        self._gamma_count[idx] = 0
+        self.dropped[idx] = 0
+        self.collided[idx] = False
+        self.broke_up[idx] = False
+        self.min_nn[idx] = measures.min_nn_distance(X)
+        self.radius[idx] = measures.flock_radius(X)
+        self.polarization[idx] = measures.polarization(V)
+        g = measures.gamma_profile(X, V, self.settings.n_profile, self.settings.border)
+        # The initial state is not one of the episode's samples: a dropped value
+        # is shown as 1/3 and not counted.
+        self.gamma[idx] = np.where(np.isfinite(g), g, ISOTROPIC)
+
+    # ------------------------------------------------------------------ step
+
+    def step(self, idx: npt.NDArray[np.intp], J: FloatArray) -> StepResult:
+        """Advance the flocks idx by one step (params.sample_every frames) and score it.
+
+        One `simulate` call covers all m flocks. On the first step of an episode
+        `params.warmup_frames` frames are flown first with the same J, unobserved
+        (as `flock_env.observation.run_observation` does).
+
+        Reward: gamma_t(reward_n) of the state at the end of the step, measured with
+        the settings' border method. A dropped sample (NaN, SPEC section 6) is
+        replaced by the mean of the episode's earlier valid samples of that rank
+        (1/3 if there is none) and counted in `dropped`. A terminated step gets
+        `termination_reward` instead.
+
+        Args:
+            idx: (m,) flock indices, distinct.
+            J: (m, K) or (m, N, K) checked weights in [0, 1].
+
+        Returns:
+            StepResult for the m flocks.
+        """
+        s, p = self.settings, self.params
+        X, V = self.X[idx], self.V[idx]
+        r0 = None if self.r0 is None else self.r0[idx]
+        if p.warmup_frames > 0:
+            first = self.steps[idx] == 0
+            if first.any():
+                run = simulate(X[first], V[first], J[first], p, p.warmup_frames,
+                               r0=None if r0 is None else r0[first])  # fmt: skip
+                X[first], V[first] = run.X, run.V
+        iv = advance_interval(X, V, J, p, r0, n_max=s.n_profile, border=s.border)
+        self.X[idx], self.V[idx] = iv.X, iv.V
+        self.steps[idx] += 1
+        self.action[idx] = J
+        self.collided[idx] = iv.collided
+        self.broke_up[idx] = iv.broke_up
+        self.min_nn[idx] = iv.min_nn
+        self.radius[idx] = iv.radius
+        self.polarization[idx] = measures.polarization(iv.V)
+
+        g = iv.gamma
+        valid = np.isfinite(g)
+        count = self._gamma_count[idx]
+        running = np.divide(
+            self._gamma_sum[idx], count, out=np.full(g.shape, ISOTROPIC), where=count > 0
+        )
+        filled = np.where(valid, g, running)
+        self._gamma_sum[idx] += np.where(valid, g, 0.0)
+        self._gamma_count[idx] += valid
+        self.dropped[idx] += ~valid[:, : s.n_max]
+        self.gamma[idx] = filled
+
+        terminated = (s.check_collision & iv.collided) | (s.check_breakup & iv.broke_up)
+        reward = np.where(terminated, s.termination_reward, filled[:, s.reward_n - 1])
+        truncated = self.steps[idx] >= self.max_steps
+        return StepResult(
+            reward=reward.astype(np.float64),
+            terminated=np.asarray(terminated, dtype=bool),
+            truncated=np.asarray(truncated, dtype=bool),
+        )
+
+    # ------------------------------------------------------------------ reports
+
+    def infos(self, idx: npt.NDArray[np.intp]) -> dict[str, np.ndarray]:
+        """The info arrays of the flocks idx (fresh copies, leading dimension m).
+
+        Keys: "gamma" (m, n_max) gamma_t(n) at the end of the last step (dropped
+        samples filled as in `step`, so never NaN); "collided", "broke_up" (m,)
+        bool, the event happened during the last step; "min_nn_distance" (m,) the
+        smallest nearest-neighbour distance in m over the last step's frames
+        (collided iff < BL); "flock_radius" (m,) the largest flock radius in m
+        over the last step's frames (broke_up iff > R_break); "polarization" (m,);
+        "dropped" (m, n_max) int64, dropped samples of gamma_t(n) so far in the
+        episode. After reset they describe the initial state.
+        """
+        n_max = self.settings.n_max  # <= n_profile, see EnvSettings.n_profile
+        return {
+            "gamma": self.gamma[idx, :n_max].copy(),
+            "collided": self.collided[idx].copy(),
+            "broke_up": self.broke_up[idx].copy(),
+            "min_nn_distance": self.min_nn[idx].copy(),
+            "flock_radius": self.radius[idx].copy(),
+            "polarization": self.polarization[idx].copy(),
+            "dropped": self.dropped[idx].copy(),
+        }
+
+    def observations(self, idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float32]:
+        """Fresh float32 observations of the flocks idx: (m, 12 + K) or (m, N, 11 + n_nn).
+
+        See `flock_env.envs.features` for the entries and their bounds.
+        """
+        s = self.settings
+        X, V = self.X[idx], self.V[idx]
+        if s.per_agent:
+            r0 = None if self.r0 is None else self.r0[idx]
+            return features.agent_features(s, X, V, r0)
+        return features.shared_features(
+            s, X, V, self.gamma[idx], self.polarization[idx], self.steps[idx], self.action[idx]
+        )
+
+    def state(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """Copies of flock k's (X (N, 3), V (N, 3), r0 (N,) or None)."""
+        r0 = None if self.r0 is None else self.r0[k].copy()
+        return self.X[k].copy(), self.V[k].copy(), r0

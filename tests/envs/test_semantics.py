@@ -1,0 +1,270 @@
+"""Episode semantics of the single env: reproducibility, rewards, events, arguments, state."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import flock_env  # noqa: F401  (registers the ids)
+from flock_env import measures
+from flock_env.envs import FlockEnv
+from flock_env.observation import run_observation
+from flock_env.params import MetricParams, TopologicalParams
+
+CASE3 = np.array([0.190, 0.895, 1.0])
+CROWDED = np.array([1.0, 0.0, 0.0])
+INFO_KEYS = {
+    "gamma",
+    "collided",
+    "broke_up",
+    "min_nn_distance",
+    "flock_radius",
+    "polarization",
+    "dropped",
+}
+
+
+def _rollout(env: gym.Env, seed: int, n_steps: int, action_seed: int = 7) -> list[Any]:
+    """Reset with `seed`, then step with seeded random actions; record everything."""
+    obs, info = env.reset(seed=seed)
+    env.action_space.seed(action_seed)
+    record: list[Any] = [(obs, info, env.unwrapped.positions)]
+    for _ in range(n_steps):
+        out = env.step(env.action_space.sample())
+        record.append((*out, env.unwrapped.positions))
+        if out[2] or out[3]:
+            break
+    return record
+
+
+def _assert_same(a: Any, b: Any) -> None:
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _assert_same(a[k], b[k])
+    elif isinstance(a, tuple | list):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _assert_same(x, y)
+    else:
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("env_id", ["Flock-Metric-v0", "Flock-Topological-PerAgent-v0"])
+def test_seeded_rollout_is_exactly_reproducible(env_id: str) -> None:
+    env = gym.make(env_id)
+    first = _rollout(env, seed=11, n_steps=5)
+    second = _rollout(env, seed=11, n_steps=5)
+    _assert_same(first, second)
+    other = _rollout(env, seed=12, n_steps=0)
+    assert not np.array_equal(first[0][2], other[0][2])
+
+
+def test_every_step_is_finite_in_bounds_and_has_the_info_keys() -> None:
+    for env_id in ("Flock-Metric-v0", "Flock-Topological-v0", "Flock-Metric-PerAgent-v0"):
+        env = gym.make(env_id)
+        for step in _rollout(env, seed=3, n_steps=6):
+            obs, info = step[0], step[-2]
+            assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+            assert set(info) == INFO_KEYS
+            assert info["gamma"].shape == (10,) and np.all(np.isfinite(info["gamma"]))
+            assert info["dropped"].shape == (10,) and info["dropped"].dtype == np.int64
+            if len(step) == 7:
+                assert isinstance(step[1], float) and np.isfinite(step[1])
+
+
+@pytest.mark.parametrize(
+    ("model", "J", "kwargs"),
+    [
+        ("metric", CASE3, {"n_samples": 20}),
+        ("metric", CASE3, {"n_samples": 10, "warmup_frames": 30, "n_max": 4}),
+        ("topological", np.array([0.2, 1.0, 0.6, 0.1]), {"n_samples": 10}),
+    ],
+)
+def test_constant_j_mean_reward_is_the_trials_gamma(
+    model: str, J: np.ndarray, kwargs: dict[str, Any]
+) -> None:
+    """Holding J over a completed episode: mean reward = run_observation's gamma(1)."""
+    seed = 5
+    env = gym.make(f"Flock-{model.capitalize()}-v0", check_collision=False, check_breakup=False,
+                   **kwargs)  # fmt: skip
+    env.reset(seed=seed)
+    rewards, gammas = [], []
+    truncated = False
+    while not truncated:
+        _, reward, terminated, truncated, info = env.step(J)
+        assert not terminated
+        rewards.append(reward)
+        gammas.append(info["gamma"])
+    params = env.unwrapped.params
+    assert len(rewards) == params.n_samples
+    ob = run_observation(params, J, 1, seed, n_max=env.unwrapped.settings.n_max)
+    assert np.all(ob.dropped == 0)  # else the env's fill would differ from nanmean
+    np.testing.assert_allclose(np.mean(rewards), ob.gamma[0, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(gammas), ob.gamma_t[0], rtol=0, atol=1e-12)
+
+
+def test_collision_terminates_with_the_default_termination_reward() -> None:
+    env = gym.make("Flock-Metric-v0")
+    env.reset(seed=0)
+    total, k = 0.0, 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(CROWDED)
+        total += reward
+        k += 1
+        if terminated or truncated:
+            break
+    assert terminated and info["collided"]
+    assert info["min_nn_distance"] < env.unwrapped.params.body_length
+    assert reward == -80.0
+    assert total <= (k - 1) - 80.0 < 0.0  # below any completed episode's return
+
+
+def test_switched_off_checks_and_custom_termination_reward() -> None:
+    ref = gym.make("Flock-Metric-v0", termination_reward=-3.5)
+    off = gym.make("Flock-Metric-v0", check_collision=False)
+    ref.reset(seed=0)
+    off.reset(seed=0)
+    for _ in range(80):
+        _, r_ref, t_ref, _, info_ref = ref.step(CROWDED)
+        _, r_off, t_off, _, info_off = off.step(CROWDED)
+        if t_ref:
+            break
+    assert t_ref and r_ref == -3.5 and info_ref["collided"]
+    assert not t_off and info_off["collided"] and 0.0 <= r_off <= 1.0
+
+
+def test_breakup_terminates() -> None:
+    # A small R_break: the initial ball (radius ~5.7 m) already spans it in its first step.
+    env = gym.make("Flock-Metric-v0", breakup_radius=5.0, check_collision=False)
+    env.reset(seed=1)
+    _, reward, terminated, _, info = env.step(CASE3)
+    assert terminated and info["broke_up"] and reward == -80.0
+    assert info["flock_radius"] > 5.0
+
+
+def test_heading_option_is_used_and_reproducible() -> None:
+    env = gym.make("Flock-Metric-v0")
+    heading = np.array([0.0, 3.0, 4.0])
+    env.reset(seed=2, options={"heading": heading})
+    V = env.unwrapped.velocities
+    np.testing.assert_allclose(measures.unit(V), np.tile(heading / 5.0, (100, 1)), atol=1e-12)
+    X = env.unwrapped.positions
+    env.reset(seed=2, options={"heading": tuple(heading)})
+    np.testing.assert_array_equal(env.unwrapped.positions, X)
+    # Fixing the heading leaves the other draws unchanged.
+    env.reset(seed=2)
+    np.testing.assert_array_equal(env.unwrapped.positions, X)
+
+
+def test_kwargs_override_model_parameters() -> None:
+    env = gym.make("Flock-Metric-v0", n_agents=30, eta=1.5, R0=1.2, breakup_radius=20.0)
+    p = env.unwrapped.params
+    assert isinstance(p, MetricParams)
+    assert (p.n_agents, p.eta, p.R0, p.break_radius) == (30, 1.5, 1.2, 20.0)
+    env.reset(seed=0)
+    assert env.unwrapped.positions.shape == (30, 3)
+    topo = gym.make("Flock-Topological-PerAgent-v0", n_agents=40, n_c=4, r0_std=0.3)
+    q = topo.unwrapped.params
+    assert isinstance(q, TopologicalParams) and (q.n_agents, q.n_c, q.r0_std) == (40, 4, 0.3)
+    obs, _ = topo.reset(seed=0)
+    assert obs.shape == (40, 17) and topo.unwrapped.r0.shape == (40,)
+    full = FlockEnv("topological", params=TopologicalParams(density=0.3), eta=1.0)
+    assert full.params.density == 0.3 and full.params.eta == 1.0
+
+
+@pytest.mark.parametrize("bad", ["n_agent", "J", "reward"])
+def test_unknown_kwarg_raises_naming_it(bad: str) -> None:
+    with pytest.raises(TypeError, match=bad):
+        gym.make("Flock-Metric-v0", **{bad: 1})
+
+
+def test_topological_parameter_is_unknown_to_the_metric_model() -> None:
+    with pytest.raises(TypeError, match="n_c"):
+        FlockEnv("metric", n_c=6)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"reward_n": 0}, "reward_n"),
+        ({"reward_n": 100}, "reward_n"),
+        ({"n_max": 2.5}, "n_max"),
+        ({"border": "box"}, "border"),
+        ({"termination_reward": float("nan")}, "termination_reward"),
+        ({"check_collision": "yes"}, "check_collision"),
+        ({"eta": -1.0}, "eta"),
+        ({"render_mode": "ansi"}, "render_mode"),
+    ],
+)
+def test_bad_kwarg_values_raise(kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        FlockEnv("metric", **kwargs)
+
+
+def test_unknown_model_raises() -> None:
+    with pytest.raises(ValueError, match="model"):
+        FlockEnv("vicsek")
+    with pytest.raises(ValueError, match="TopologicalParams"):
+        FlockEnv("topological", params=MetricParams())
+
+
+def test_positions_and_velocities_are_read_only_snapshots() -> None:
+    env = gym.make("Flock-Metric-v0")
+    env.reset(seed=4)
+    base = env.unwrapped
+    X, V = base.positions, base.velocities
+    assert X.shape == V.shape == (100, 3)
+    with pytest.raises(ValueError):
+        X[0, 0] = 1.0
+    with pytest.raises(AttributeError):
+        base.positions = X  # type: ignore[misc]
+    speed = np.linalg.norm(V, axis=1) * base.params.frame_rate
+    assert 0 < speed.min() and abs(speed.mean() - base.params.speed) < 1.0  # m/s
+    env.step(CASE3)
+    assert not np.array_equal(base.positions, X)
+    np.testing.assert_allclose(base.positions - X, 0.0, atol=20 * speed.max() / 200 + 1e-9)
+
+
+def test_reward_n_and_border_choose_the_measurement() -> None:
+    env = gym.make("Flock-Metric-v0", reward_n=3, border="sphere", n_max=5)
+    env.reset(seed=8)
+    _, reward, _, _, info = env.step(CASE3)
+    base = env.unwrapped
+    g = measures.gamma(base.positions, base.velocities, 3, border="sphere")
+    assert np.isfinite(g) and reward == pytest.approx(float(g), abs=1e-12)
+    assert info["gamma"].shape == (5,) and info["gamma"][2] == reward
+
+
+def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A NaN sample gets the mean of the episode's earlier valid samples (1/3 if none)."""
+    real = measures.gamma_profile
+    drop_at = {1, 3, 4}  # step numbers whose gamma_t(1) is dropped
+    calls = {"n": -1}  # the reset's measurement is call 0
+
+    def fake(X: np.ndarray, V: np.ndarray, n_max: int = 10, border: str = "none") -> np.ndarray:
+        out = real(X, V, n_max, border)
+        calls["n"] += 1
+        if calls["n"] in drop_at:
+            out = out.copy()
+            out[..., 0] = np.nan
+        return out
+
+    monkeypatch.setattr(measures, "gamma_profile", fake)
+    env = gym.make("Flock-Metric-v0")
+    obs, _ = env.reset(seed=0)
+    rewards, raw = [], []
+    for step in range(1, 6):
+        obs, reward, terminated, _, info = env.step(CASE3)
+        assert not terminated and np.isfinite(obs).all() and np.isfinite(info["gamma"]).all()
+        rewards.append(reward)
+        raw.append(np.nan if step in drop_at else reward)
+        assert info["dropped"][0] == sum(1 for s in drop_at if s <= step)
+        assert info["dropped"][1:].sum() == 0
+        assert obs[0] == np.float32(reward)
+    assert rewards[0] == pytest.approx(1.0 / 3.0)  # no valid sample yet
+    assert rewards[2] == pytest.approx(raw[1])  # the mean of the one valid sample
+    assert rewards[3] == pytest.approx(raw[1])
