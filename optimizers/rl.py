@@ -1,0 +1,488 @@
+"""Reinforcement-learning baselines: stable-baselines3 PPO and SAC on the flock env.
+
+These are not ask/tell optimisers: a policy learns to choose J at every env
+step (every 20 frames) from the flock's observation. To compare them with the
+black-box optimisers on the same terms they share the CLI, the run directory
+and result.json through one outward interface, `run_policy` (called by
+`flock-opt optimize` instead of `optimizers.driver.optimize`):
+
+- Budget, in the same currency: `budget` episodes = `budget x T` env steps
+  (T = params.n_samples = 80 steps of 20 frames = one 1600-frame observation),
+  so `total_timesteps = budget x 80` on the default env. A terminated episode
+  (collision or breaking-up) is shorter; counting steps counts simulated
+  frames, so the cost in frames is what the budget bounds. PPO trains in whole
+  rollouts of n_steps x n_envs steps, so it overshoots by less than one rollout
+  (the CLI's defaults make a rollout at most 1024 steps, 12.8 episodes).
+- x, the recommendation: the trained policy's mean deterministic action over
+  `eval_episodes` evaluation episodes (seeds of their own stream), clipped into
+  the gene box [0.001, 0.999]. These episodes count in `episodes` too. The
+  run's headline is then x on the held-out seeds, exactly as for every other
+  optimiser (FlockObjective, J held constant).
+- Records: history.csv gets one row per finished training episode (stage
+  "search", phase "train"; J = the episode's mean action, fitness = its mean
+  gamma_t(reward_n) from info["gamma"], feasible = no collision or breaking-up,
+  seeds = -1 because autoreset episodes are drawn from the env's running
+  generator) and one per evaluation episode (phase "eval", with its seed).
+  The trained policy is saved as DIR/model.zip.
+- Resume: training runs in chunks of about `checkpoint_episodes` episodes;
+  after each chunk the model (and SAC's replay buffer) is saved to
+  DIR/rl_checkpoint.zip with DIR/rl_state.json. `--resume` loads the last
+  checkpoint, drops the training rows recorded after it (so none is
+  duplicated) and trains the remaining steps. Unlike the ask/tell optimisers
+  a resumed RL run is not bit-identical to an uninterrupted one (the
+  environments' generators and SB3's internal state are not all checkpointed).
+- Seeding: SB3 seeds Python's `random`, numpy's global generator and torch
+  itself (`model.seed`); the flock envs draw only from their own generators
+  (the vector of training envs is seeded with seed, seed + 1, ...).
+
+Install the extra with `pip install 'flock-opt[rl]'` (stable-baselines3, torch);
+the import happens only when a policy is trained.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from optimizers.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer, check_positive_int
+from optimizers.types import EvalResult
+
+__all__ = ["PPOOptimizer", "PolicyRun", "SACOptimizer", "register_rl"]
+
+# Tag of the evaluation episodes' seed stream (distinct from the search's (seed, k)
+# streams and from the held-out stream).
+_EVAL_TAG = 0x5EED_E7A1
+
+
+def _require_sb3() -> Any:
+    try:
+        import stable_baselines3
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError(
+            "the ppo and sac optimisers need stable-baselines3: install flock-opt[rl] "
+            "(pip install 'flock-opt[rl]')"
+        ) from exc
+    return stable_baselines3
+
+
+@dataclass(frozen=True)
+class PolicyRun:
+    """What `run_policy` returns.
+
+    Attributes:
+        x: (d,) the recommendation (mean deterministic action), inside the bounds.
+        evaluations: Training episodes finished plus evaluation episodes.
+        episodes: Episodes spent: ceil(training steps / T) + evaluation episodes.
+        stop: Why training stopped ({"budget": budget}).
+        seen_seeds: Seeds of the evaluation episodes (excluded from the held-out).
+        timesteps: Training env steps.
+    """
+
+    x: npt.NDArray[np.float64]
+    evaluations: int
+    episodes: int
+    stop: dict[str, Any]
+    seen_seeds: tuple[int, ...] = field(default=())
+    timesteps: int = 0
+
+
+def _largest_divisor_at_most(n: int, cap: int) -> int:
+    for d in range(min(n, cap), 0, -1):
+        if n % d == 0:
+            return d
+    return 1
+
+
+class _SB3Optimizer(Optimizer):
+    """Common part of the SB3 baselines (see the module docstring).
+
+    Args:
+        dim, lower, upper, seed: As for every Optimizer (dim must be the env's
+            action size, K or N x K).
+        n_envs: Training envs stepped together (an SB3 DummyVecEnv of
+            `gymnasium.make(env_id)`).
+        eval_episodes: Deterministic evaluation episodes that give x.
+        checkpoint_episodes: Episodes between checkpoints (for --resume).
+        learning_rate: The optimiser's learning rate.
+        net_arch: Hidden layer sizes of the policy (and value/critic) networks.
+        algo_kwargs: Further keyword arguments of the SB3 algorithm (e.g.
+            {"n_steps": 160} for PPO, {"buffer_size": 10000} for SAC).
+    """
+
+    algorithm: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        dim: int,
+        lower: Bounds = GENE_LOWER,
+        upper: Bounds = GENE_UPPER,
+        seed: int = 0,
+        *,
+        n_envs: int = 2,
+        eval_episodes: int = 4,
+        checkpoint_episodes: int = 32,
+        learning_rate: float = 3e-4,
+        net_arch: list[int] | tuple[int, ...] = (64, 64),
+        algo_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(dim, lower, upper, seed)
+        self.n_envs = check_positive_int("n_envs", n_envs)
+        self.eval_episodes = check_positive_int("eval_episodes", eval_episodes)
+        self.checkpoint_episodes = check_positive_int("checkpoint_episodes", checkpoint_episodes)
+        lr = float(learning_rate)
+        if not (math.isfinite(lr) and lr > 0):
+            raise ValueError(f"learning_rate must be a finite number > 0, got {learning_rate!r}")
+        self.learning_rate = lr
+        self.net_arch = [check_positive_int("net_arch[i]", int(h)) for h in net_arch]
+        if algo_kwargs is not None and not isinstance(algo_kwargs, dict):
+            raise ValueError(f"algo_kwargs must be a dict, got {algo_kwargs!r}")
+        self.algo_kwargs = dict(algo_kwargs or {})
+        self._hyperparameters = {
+            "n_envs": self.n_envs,
+            "eval_episodes": self.eval_episodes,
+            "checkpoint_episodes": self.checkpoint_episodes,
+            "learning_rate": self.learning_rate,
+            "net_arch": list(self.net_arch),
+            "algo_kwargs": dict(self.algo_kwargs),
+        }
+        self._x: npt.NDArray[np.float64] | None = None
+        self.reward_n = 1  # the objective's reward rank, set by run_policy
+
+    # ---------------------------------------------------------------- ask/tell
+    def _ask(self) -> npt.NDArray[np.float64]:
+        raise RuntimeError(
+            f"{self.name} trains a policy and is not ask/tell: use run_policy() "
+            "(flock-opt optimize does)"
+        )
+
+    def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
+        raise RuntimeError(f"{self.name} is not ask/tell: use run_policy()")
+
+    def _recommend(self) -> npt.NDArray[np.float64]:
+        if self._x is None:
+            raise RuntimeError(f"{self.name}: recommend() before run_policy()")
+        return self._x.copy()
+
+    # ---------------------------------------------------------------- SB3 glue
+    def _model_kwargs(self, rollout_steps: int, total_steps: int) -> dict[str, Any]:
+        """Algorithm keyword arguments for a run of `total_steps` steps."""
+        raise NotImplementedError
+
+    def _make_model(self, env: Any, total_steps: int, steps_per_episode: int) -> Any:
+        sb3 = _require_sb3()
+        cls = getattr(sb3, self.algorithm)
+        kwargs = {
+            "learning_rate": self.learning_rate,
+            "seed": self.seed,
+            "device": "cpu",
+            "verbose": 0,
+            "policy_kwargs": {"net_arch": list(self.net_arch)},
+            **self._model_kwargs(steps_per_episode, total_steps),
+            **self.algo_kwargs,
+        }
+        return cls("MlpPolicy", env, **kwargs)
+
+    def _load_model(self, path: str, env: Any) -> Any:
+        sb3 = _require_sb3()
+        return getattr(sb3, self.algorithm).load(path, env=env, device="cpu")
+
+    def run_policy(
+        self,
+        objective: Any,
+        budget: int | None,
+        rundir: Any = None,
+        progress: Callable[[int], None] | None = None,
+        resume: bool = False,
+    ) -> PolicyRun:
+        """Train the policy for `budget` episodes and return its mean action.
+
+        Args:
+            objective: The run's FlockObjective (its env_id, env_kwargs, params
+                and bounds choose the training env).
+            budget: Episodes of training (>= 1).
+            rundir: optimizers.rundir.RunDir for history rows, checkpoints and
+                model.zip; None keeps nothing on disk.
+            progress: Optional callable(episodes so far).
+            resume: Continue from DIR/rl_checkpoint.zip if there is one.
+
+        Returns:
+            The PolicyRun.
+        """
+        if budget is None or int(budget) < 1:
+            raise ValueError(f"{self.name} needs a budget of at least 1 episode, got {budget!r}")
+        _require_sb3()
+        import gymnasium as gym
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from flock_env.envs.registration import register_envs
+
+        register_envs()
+        env_id, env_kwargs = objective.env_id, dict(objective.env_kwargs)
+        T = int(objective.params.n_samples)
+        total_steps = int(budget) * T
+        if objective.dim != self.dim:
+            raise ValueError(f"optimizer dim {self.dim} != objective dim {objective.dim}")
+        self.reward_n = int(objective.reward_n)
+
+        def make(i: int) -> Callable[[], Any]:
+            return lambda: gym.make(env_id, **env_kwargs)
+
+        venv = DummyVecEnv([make(i) for i in range(self.n_envs)])
+        venv.seed(self.seed)
+        recorder = _EpisodeRecorder(self, rundir, progress, T)
+        state_path = None if rundir is None else rundir.path / "rl_state.json"
+        ckpt = None if rundir is None else rundir.path / "rl_checkpoint.zip"
+        done_steps = 0
+        model = None
+        if resume and rundir is not None and state_path is not None and state_path.is_file():
+            state = rundir.read_json("rl_state.json")
+            assert ckpt is not None
+            if ckpt.is_file():
+                model = self._load_model(str(ckpt), venv)
+                buf = rundir.path / "rl_replay_buffer.pkl"
+                if buf.is_file() and hasattr(model, "load_replay_buffer"):
+                    model.load_replay_buffer(str(buf))
+                done_steps = int(state["timesteps"])
+                recorder.restore(int(state["train_rows"]))
+        if model is None:
+            recorder.restore(0)
+            model = self._make_model(venv, total_steps, T)
+        cb = recorder.callback()
+        chunk = max(1, self.checkpoint_episodes) * T
+        first = done_steps == 0
+        while done_steps < total_steps:
+            steps = min(chunk, total_steps - done_steps)
+            model.learn(total_timesteps=steps, reset_num_timesteps=first, callback=cb)
+            first = False
+            done_steps = int(model.num_timesteps)
+            if rundir is not None and ckpt is not None:
+                tmp = ckpt.with_name("rl_checkpoint.tmp.zip")
+                model.save(str(tmp))
+                tmp.replace(ckpt)
+                if hasattr(model, "save_replay_buffer"):
+                    model.save_replay_buffer(str(rundir.path / "rl_replay_buffer.pkl"))
+                rundir.write_json(
+                    "rl_state.json",
+                    {"timesteps": done_steps, "train_rows": recorder.rows, "done": False},
+                )
+        venv.close()
+        if rundir is not None:
+            model.save(str(rundir.path / "model.zip"))
+        train_episodes = math.ceil(done_steps / T)
+
+        # x: the mean deterministic action over the evaluation episodes.
+        seeds = [
+            int(s) >> 1
+            for s in np.random.SeedSequence([self.seed, _EVAL_TAG]).generate_state(
+                self.eval_episodes, np.uint64
+            )
+        ]
+        env = gym.make(env_id, **env_kwargs)
+        total = np.zeros(self.dim)
+        count = 0
+        low, high = (
+            env.action_space.low.astype(np.float64),
+            env.action_space.high.astype(np.float64),
+        )
+        for e, s in enumerate(seeds):
+            obs, _ = env.reset(seed=s)
+            acts, gam, coll, brk = [], [], False, False
+            while True:
+                action, _ = model.predict(obs, deterministic=True)
+                a = np.clip(np.asarray(action, dtype=np.float64), low, high)
+                obs, _r, term, trunc, info = env.step(a)
+                acts.append(a.reshape(-1))
+                gam.append(float(np.asarray(info["gamma"])[objective.reward_n - 1]))
+                coll |= bool(info["collided"])
+                brk |= bool(info["broke_up"])
+                if term or trunc:
+                    break
+            total += np.sum(acts, axis=0)
+            count += len(acts)
+            recorder.record_eval(e, np.mean(acts, axis=0), float(np.mean(gam)), coll, brk, s)
+        env.close()
+        x = np.clip(total / max(count, 1), self.lower, self.upper)
+        self._x = x
+        if rundir is not None:
+            rundir.write_json(
+                "rl_state.json",
+                {"timesteps": done_steps, "train_rows": recorder.rows, "done": True},
+            )
+        return PolicyRun(
+            x=x,
+            evaluations=recorder.rows + self.eval_episodes,
+            episodes=train_episodes + self.eval_episodes,
+            stop={"budget": int(budget)},
+            seen_seeds=tuple(seeds),
+            timesteps=done_steps,
+        )
+
+
+class _EpisodeRecorder:
+    """Turns finished training episodes into history rows (and progress updates)."""
+
+    def __init__(
+        self,
+        opt: _SB3Optimizer,
+        rundir: Any,
+        progress: Callable[[int], None] | None,
+        steps_per_episode: int,
+    ) -> None:
+        self.opt = opt
+        self.rundir = rundir
+        self.progress = progress
+        self.T = steps_per_episode
+        self.rows = 0  # training rows recorded
+        self.episodes = 0
+        self._acc: dict[int, dict[str, Any]] = {}
+        self._wall0 = 0.0
+        self._t0 = 0.0
+
+    def restore(self, train_rows: int) -> None:
+        """Keep the first `train_rows` training rows of history.csv, drop the rest."""
+        import time
+
+        self._t0 = time.perf_counter()
+        if self.rundir is None:
+            return
+        rows = self.rundir.read_history()
+        kept = [r for r in rows if r.stage == "search" and r.phase == "train"][:train_rows]
+        if len(kept) != len(rows):
+            self.rundir.rewrite_history(kept)
+        self.rows = len(kept)
+        self.episodes = kept[-1].episodes if kept else 0
+        self._wall0 = kept[-1].wall_seconds if kept else 0.0
+
+    def _wall(self) -> float:
+        import time
+
+        return self._wall0 + time.perf_counter() - self._t0
+
+    def _write(
+        self, phase: str, ask: int, x: npt.NDArray[np.float64], gamma: float,
+        collided: bool, broke_up: bool, seed: int,
+    ) -> None:  # fmt: skip
+        self.episodes += 1
+        if self.rundir is None:
+            return
+        from optimizers.rundir import HistoryRow
+
+        res = EvalResult(
+            fitness=gamma if math.isfinite(gamma) else 1.0 / 3.0,
+            feasible=not (collided or broke_up),
+            gammas=(gamma if math.isfinite(gamma) else 1.0 / 3.0,),
+            collided=(collided,),
+            broke_up=(broke_up,),
+            seeds=(seed,),
+            episodes=1,
+        )
+        row = HistoryRow(
+            optimizer=self.opt.name,
+            stage="search",
+            ask=ask,
+            index=0,
+            generation=0,
+            phase=phase,
+            x=np.asarray(x, dtype=np.float64),
+            result=res,
+            episodes=self.episodes,
+            wall_seconds=self._wall(),
+        )
+        self.rundir.append_history([row])
+
+    def record_eval(
+        self, e: int, x: npt.NDArray[np.float64], gamma: float,
+        collided: bool, broke_up: bool, seed: int,
+    ) -> None:  # fmt: skip
+        """Record evaluation episode e."""
+        self._write("eval", self.rows + e, x, gamma, collided, broke_up, seed)
+        if self.progress is not None:
+            self.progress(self.episodes)
+
+    def callback(self) -> Any:
+        """An SB3 callback that records every finished training episode."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        rec = self
+
+        class _Cb(BaseCallback):
+            def _on_step(self) -> bool:
+                loc = self.locals
+                actions = loc.get("clipped_actions", loc.get("actions"))
+                infos, dones = loc["infos"], loc["dones"]
+                space = self.training_env.action_space
+                acts = np.clip(
+                    np.asarray(actions, dtype=np.float64).reshape(len(infos), -1),
+                    np.asarray(space.low, dtype=np.float64).reshape(-1),
+                    np.asarray(space.high, dtype=np.float64).reshape(-1),
+                )
+                n = rec.opt.reward_n
+                for i, info in enumerate(infos):
+                    a = rec._acc.setdefault(i, {"sum": 0.0, "n": 0, "g": 0.0, "c": 0, "b": 0})
+                    a["sum"] = a["sum"] + acts[i]
+                    a["n"] += 1
+                    a["g"] += float(np.asarray(info["gamma"])[n - 1])
+                    a["c"] |= bool(info["collided"])
+                    a["b"] |= bool(info["broke_up"])
+                    if dones[i]:
+                        rec._write(
+                            "train", rec.rows, a["sum"] / a["n"], a["g"] / a["n"],
+                            bool(a["c"]), bool(a["b"]), -1,
+                        )  # fmt: skip
+                        rec.rows += 1
+                        rec._acc.pop(i)
+                        if rec.progress is not None:
+                            rec.progress(rec.episodes)
+                return True
+
+        return _Cb()
+
+
+class PPOOptimizer(_SB3Optimizer):
+    """stable-baselines3 PPO (see the module docstring).
+
+    Rollouts of n_steps = min(1024, max(T, budget x T / n_envs // T x T)) steps
+    per env (whole episodes), mini-batches dividing the rollout (<= 128).
+    """
+
+    name = "ppo"
+    algorithm = "PPO"
+
+    def _model_kwargs(self, rollout_steps: int, total_steps: int) -> dict[str, Any]:
+        T = rollout_steps
+        per_env = max(T, (total_steps // self.n_envs) // T * T)
+        n_steps = max(T, min(1024 // T * T or T, per_env))
+        batch = _largest_divisor_at_most(n_steps * self.n_envs, 128)
+        return {"n_steps": n_steps, "batch_size": batch, "n_epochs": 10}
+
+
+class SACOptimizer(_SB3Optimizer):
+    """stable-baselines3 SAC (see the module docstring).
+
+    learning_starts = min(100, total_steps / 4), buffer = total steps (<= 10^6).
+    """
+
+    name = "sac"
+    algorithm = "SAC"
+
+    def _model_kwargs(self, rollout_steps: int, total_steps: int) -> dict[str, Any]:
+        return {
+            "learning_starts": int(min(100, total_steps // 4)),
+            "buffer_size": int(min(1_000_000, max(total_steps, 1000))),
+            "batch_size": 64,
+        }
+
+
+def register_rl() -> None:
+    """Register "ppo" and "sac" in optimizers.registry (lazily; idempotent)."""
+    from optimizers.registry import REGISTRY, register
+
+    lazy = {"ppo": "optimizers.rl:PPOOptimizer", "sac": "optimizers.rl:SACOptimizer"}
+    for name, path in lazy.items():
+        if name not in REGISTRY:
+            register(name, path)
