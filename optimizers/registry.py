@@ -32,6 +32,9 @@ REGISTRY: dict[str, type[Optimizer] | str] = {
     "cmaes": CMAES,
     "sa": SimulatedAnnealing,
     "random": RandomSearch,
+    # stable-baselines3 policies: imported on first use (the `rl` extra).
+    "ppo": "optimizers.rl:PPOOptimizer",
+    "sac": "optimizers.rl:SACOptimizer",
 }
 
 

@@ -90,9 +90,9 @@ class EvalResult:
     ) -> EvalResult:
         """Build a result from per-trial values (the objective's usual path).
 
-        fitness = mean of the finite gammas (a trial with every sample dropped
-        has gamma NaN and is left out of the mean); 0.0 if no gamma is finite,
-        the worst possible anisotropy, so that fitness is never NaN.
+        fitness = mean over trials of gamma, a trial with every sample dropped
+        (gamma NaN) counted as 1/3, the isotropic value, as `FlockObjective`
+        does; so fitness is never NaN.
         feasible = no trial collided or broke up. episodes defaults to the
         number of trials.
 
@@ -110,8 +110,7 @@ class EvalResult:
         c = np.asarray(collided, dtype=bool).reshape(-1)
         b = np.asarray(broke_up, dtype=bool).reshape(-1)
         s = [int(v) for v in np.asarray(seeds).reshape(-1)]
-        finite = np.isfinite(g)
-        fitness = float(g[finite].mean()) if finite.any() else 0.0
+        fitness = float(np.where(np.isfinite(g), g, 1.0 / 3.0).mean()) if g.size else 1.0 / 3.0
         return cls(
             fitness=fitness,
             feasible=not bool(c.any() or b.any()),
