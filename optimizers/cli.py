@@ -55,6 +55,8 @@ import numpy as np
 SUBCOMMANDS: list[str] = [
     "optimizers.cli:add_optimize_parser",
     "optimizers.cli:add_evaluate_parser",
+    "optimizers.compare:add_parser",
+    "optimizers.reproduce:add_parser",
 ]
 
 #: Optimisers `optimize` knows (the registry may hold more; see `_optimizer_names`).

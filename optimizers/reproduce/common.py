@@ -1,0 +1,569 @@
+"""What every reproduction target shares: settings, batched trials, statistics, JSON, figures.
+
+A target is a module with `NAME` (the command-line name), `FILE` (the stem of its
+JSON and figure files) and `run(settings) -> dict`, which simulates, writes
+`<out>/<FILE>.json` and its PNG figures and returns the JSON payload.
+
+Seeds. Every experiment of a target draws its trials from its own stream,
+`experiment_seeds(settings.seed, tag, M)` = M integers from
+`np.random.SeedSequence([seed, crc32(tag)])`; trial t starts from
+`initial_state(params, 1, np.random.default_rng(seeds[t]))`, exactly the state
+`reset(seed=seeds[t])` of the env draws. So a number depends on (seed, tag, M)
+only, never on the batch size or on which other targets ran.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import re
+import subprocess
+import sys
+import time
+import zlib
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window (CI has no display)
+
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from flock_env.dynamics import initial_state
+from flock_env.observation import run_observation
+from flock_env.params import FlockParams, MetricParams, TopologicalParams
+
+Array = npt.NDArray[np.float64]
+
+#: gamma of isotropic neighbour directions.
+ISOTROPIC = 1.0 / 3.0
+
+#: The paper's optimal metric weights (GA Case 3, the one the paper analyses
+#: further: Fig. N_Gamma_Result, R^3(n), Gamma(r)), scaled to max J_k = 1.
+PAPER_OPTIMAL_METRIC_J: tuple[float, float, float] = (0.190, 0.895, 1.0)
+
+#: Empirical starling behaviour (Ballerini et al. 2008, SPEC section 7).
+STARLING = {
+    "gamma1_min": 0.8,  # gamma(1) above 0.8
+    "anisotropic_up_to": 6,  # gamma > 1/3 up to n = 6, about 1/3 beyond
+    "n_c": 6.5,  # topological range
+    "n_c_sd": 0.9,
+    "aspect": (1.0, 2.8, 5.6),
+}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The options of one `reproduce` invocation (shared by every target).
+
+    Attributes:
+        out: Output directory; each target writes `<FILE>.json` and PNGs into it.
+        trials: M, trials per weight vector of the headline numbers (the paper: 1000).
+        seed: Root seed of every trial stream and of the GA runs.
+        params: Overrides applied to BOTH models' parameters (e.g. n_samples=4,
+            n_agents=30 for a smoke test). Empty = the paper's Tables 1 and 5.
+        generations: GA generations G; None = the paper's 25.
+        ga_runs: Independent GA runs of the metric model (the paper: 3).
+        ga_trials: Trials per GA fitness evaluation (the paper: 8).
+        side_trials: Trials of the secondary numbers (GA held-out check,
+            structure, secondary topological readings); None = min(trials, 200).
+        survey_weights: Random weight vectors per reading in the topological
+            feasibility survey.
+        n_max: Largest neighbour rank n of gamma(n) and R^3(n) (the paper: 25);
+            capped at N - 1.
+        batch: Flocks simulated per call of the batched simulation.
+        progress: Show tqdm progress bars on stderr.
+        command: The command line, recorded in every JSON file.
+    """
+
+    out: Path
+    trials: int = 1000
+    seed: int = 0
+    params: dict[str, Any] = field(default_factory=dict)
+    generations: int | None = None
+    ga_runs: int = 3
+    ga_trials: int = 8
+    side_trials: int | None = None
+    survey_weights: int = 48
+    n_max: int = 25
+    batch: int = 128
+    progress: bool = True
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        """Check the values and name the wrong one."""
+        for name, low in (
+            ("trials", 2),
+            ("ga_runs", 1),
+            ("ga_trials", 1),
+            ("survey_weights", 1),
+            ("n_max", 1),
+            ("batch", 1),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        for name in ("seed",):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        for name in ("generations", "side_trials"):
+            value = getattr(self, name)
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 1
+            ):
+                raise ValueError(f"{name} must be None or an integer >= 1, got {value!r}")
+        object.__setattr__(self, "out", Path(self.out))
+        # Fail now, not an hour later, on a bad parameter override.
+        model_params("metric", self)
+        model_params("topological", self)
+
+    @property
+    def side(self) -> int:
+        """Trials of the secondary numbers."""
+        return self.side_trials if self.side_trials is not None else min(self.trials, 200)
+
+    def n_max_for(self, params: FlockParams) -> int:
+        """n_max capped at N - 1 (a smoke test may use fewer agents)."""
+        return min(self.n_max, params.n_agents - 1)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of the settings."""
+        d = asdict(self)
+        d["out"] = str(self.out)
+        d["side_trials"] = self.side
+        return d
+
+
+def model_params(model: str, settings: Settings, **extra: Any) -> FlockParams:
+    """The model's parameters: the paper's defaults, then settings.params, then extra.
+
+    Args:
+        model: "metric" or "topological".
+        settings: The run's settings (its `params` overrides apply to both models).
+        **extra: Further overrides of this experiment (e.g. a topological reading).
+
+    Returns:
+        MetricParams or TopologicalParams.
+
+    Raises:
+        ValueError: Unknown model, or a bad override (the message names it).
+    """
+    cls = {"metric": MetricParams, "topological": TopologicalParams}.get(model)
+    if cls is None:
+        raise ValueError(f"model must be 'metric' or 'topological', got {model!r}")
+    try:
+        return cls().replace(**{**settings.params, **extra})
+    except TypeError as exc:
+        raise ValueError(str(exc)) from exc
+
+
+def experiment_seeds(seed: int, tag: str, trials: int) -> list[int]:
+    """Trial seeds of one experiment: `trials` integers of SeedSequence([seed, crc32(tag)]).
+
+    Args:
+        seed: The run's root seed (>= 0).
+        tag: A name unique to the experiment, e.g. "table3/crowded".
+        trials: Number of seeds.
+
+    Returns:
+        Non-negative integers below 2**63.
+    """
+    state = np.random.SeedSequence([int(seed), zlib.crc32(tag.encode())]).generate_state(
+        int(trials), np.uint64
+    )
+    return [int(s) >> 1 for s in state]
+
+
+def initial_states(params: FlockParams, seeds: Sequence[int]) -> tuple[Array, ...]:
+    """Initial states of the trials, one flock per seed (as the env's reset(seed=s)).
+
+    Args:
+        params: Model parameters.
+        seeds: Trial seeds.
+
+    Returns:
+        (X, V) or (X, V, r0) with leading dimension len(seeds).
+    """
+    parts = [initial_state(params, 1, np.random.default_rng(int(s))) for s in seeds]
+    return tuple(np.concatenate(a, axis=0) for a in zip(*parts, strict=True))
+
+
+# --------------------------------------------------------------------------- trials
+
+
+@dataclass(frozen=True)
+class Trials:
+    """M observed trials (flocks) of one weight vector.
+
+    Attributes:
+        seeds: The M trial seeds.
+        gamma: (M, n_max) each trial's gamma(n), the mean of its valid samples
+            (NaN where every sample was dropped).
+        sample_mean: (n_max,) mean of gamma_t(n) over every valid sample of every trial.
+        sample_sd: (n_max,) standard deviation (ddof=1) of those samples.
+        dropped: (n_max,) dropped samples summed over trials.
+        collided: (M,) at least one collision.
+        broke_up: (M,) at least one breaking-up.
+        collision_frame: (M,) first colliding frame of the observation, -1 if none.
+        X: (M, N, 3) final positions in m.
+        V: (M, N, 3) final velocities in m per frame.
+    """
+
+    seeds: tuple[int, ...]
+    gamma: Array
+    sample_mean: Array
+    sample_sd: Array
+    dropped: npt.NDArray[np.int64]
+    collided: npt.NDArray[np.bool_]
+    broke_up: npt.NDArray[np.bool_]
+    collision_frame: npt.NDArray[np.int64]
+    X: Array = field(repr=False)
+    V: Array = field(repr=False)
+
+    @property
+    def m(self) -> int:
+        """Number of trials."""
+        return len(self.seeds)
+
+
+def progress_bar(total: int, desc: str, enabled: bool) -> Any:
+    """A tqdm bar on stderr, or a no-op stand-in."""
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="ep", file=sys.stderr, dynamic_ncols=True, leave=False)
+
+
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def observe(
+    params: FlockParams,
+    J: npt.ArrayLike,
+    seeds: Sequence[int],
+    settings: Settings,
+    *,
+    n_max: int | None = None,
+    border: str = "none",
+    desc: str = "",
+) -> Trials:
+    """Observe one weight vector on the given trial seeds, `settings.batch` flocks at a time.
+
+    Args:
+        params: Model parameters.
+        J: (K,) weights (only their ratios matter).
+        seeds: Trial seeds (one flock each).
+        settings: The run's settings (batch size, progress bars).
+        n_max: Largest rank n of gamma(n); default settings.n_max capped at N - 1.
+        border: Border method of gamma.
+        desc: Progress-bar label.
+
+    Returns:
+        The Trials.
+    """
+    Jv = np.asarray(J, dtype=np.float64)
+    nm = settings.n_max_for(params) if n_max is None else int(n_max)
+    seeds = [int(s) for s in seeds]
+    gam, coll, brk, cf, Xs, Vs, drop = [], [], [], [], [], [], []
+    s1 = np.zeros(nm)
+    s2 = np.zeros(nm)
+    cnt = np.zeros(nm)
+    bar = progress_bar(len(seeds), desc, settings.progress)
+    try:
+        for start in range(0, len(seeds), settings.batch):
+            chunk = seeds[start : start + settings.batch]
+            state = initial_states(params, chunk)
+            o = run_observation(params, Jv, len(chunk), None, n_max=nm, border=border, state=state)
+            gt = o.gamma_t  # (B, T, n_max)
+            valid = np.isfinite(gt)
+            g0 = np.where(valid, gt, 0.0)
+            s1 += g0.sum(axis=(0, 1))
+            s2 += (g0 * g0).sum(axis=(0, 1))
+            cnt += valid.sum(axis=(0, 1))
+            gam.append(o.gamma)
+            coll.append(o.collided)
+            brk.append(o.broke_up)
+            cf.append(o.collision_frame)
+            drop.append(o.dropped.sum(axis=0))
+            Xs.append(o.X)
+            Vs.append(o.V)
+            bar.update(len(chunk))
+    finally:
+        bar.close()
+    mean = np.divide(s1, cnt, out=np.full(nm, np.nan), where=cnt > 0)
+    var = np.divide(s2 - cnt * mean**2, cnt - 1, out=np.full(nm, np.nan), where=cnt > 1)
+    return Trials(
+        seeds=tuple(seeds),
+        gamma=np.concatenate(gam),
+        sample_mean=mean,
+        sample_sd=np.sqrt(np.maximum(var, 0.0)),
+        dropped=np.sum(drop, axis=0).astype(np.int64),
+        collided=np.concatenate(coll),
+        broke_up=np.concatenate(brk),
+        collision_frame=np.concatenate(cf),
+        X=np.concatenate(Xs),
+        V=np.concatenate(Vs),
+    )
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def mean_sem(values: npt.ArrayLike, axis: int = 0) -> tuple[Array, Array, Array]:
+    """NaN-aware mean, standard error and standard deviation along an axis.
+
+    Args:
+        values: Array of samples (NaN = missing).
+        axis: The axis of the samples.
+
+    Returns:
+        (mean, sem, sd), sd with ddof=1; sem = sd / sqrt(count); NaN where
+        fewer than 2 valid values (mean NaN where none).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    valid = np.isfinite(v)
+    n = valid.sum(axis=axis)
+    total = np.where(valid, v, 0.0).sum(axis=axis)
+    mean = np.divide(total, n, out=np.full(np.shape(total), np.nan), where=n > 0)
+    dev = np.where(valid, v - np.expand_dims(mean, axis), 0.0)
+    var = np.divide(
+        (dev**2).sum(axis=axis), n - 1, out=np.full(np.shape(total), np.nan), where=n > 1
+    )
+    sd = np.sqrt(var)
+    sem = np.divide(sd, np.sqrt(n), out=np.full(np.shape(total), np.nan), where=n > 1)
+    return mean, sem, sd
+
+
+def rate(flags: npt.ArrayLike) -> dict[str, float]:
+    """A share of trials with its binomial standard error and 95% Wilson interval.
+
+    Args:
+        flags: (M,) booleans.
+
+    Returns:
+        {"p", "se", "ci_low", "ci_high", "count", "trials"}.
+    """
+    f = np.asarray(flags, dtype=bool)
+    m = f.size
+    k = int(f.sum())
+    p = k / m
+    z = 1.96
+    centre = (p + z * z / (2 * m)) / (1 + z * z / m)
+    half = z * math.sqrt(p * (1 - p) / m + z * z / (4 * m * m)) / (1 + z * z / m)
+    return {
+        "p": p,
+        "se": math.sqrt(p * (1 - p) / m),
+        "ci_low": max(0.0, centre - half),
+        "ci_high": min(1.0, centre + half),
+        "count": k,
+        "trials": m,
+    }
+
+
+def gamma_summary(tr: Trials) -> dict[str, Any]:
+    """gamma(n) over the trials: per-n mean, sem and sd over trials, and the samples' sd.
+
+    Args:
+        tr: The trials.
+
+    Returns:
+        {"n", "gamma", "gamma_sem", "gamma_sd_trials", "gamma_sd_samples", "dropped"}.
+    """
+    mean, sem, sd = mean_sem(tr.gamma, axis=0)
+    return {
+        "n": list(range(1, tr.gamma.shape[1] + 1)),
+        "gamma": mean.tolist(),
+        "gamma_sem": sem.tolist(),
+        "gamma_sd_trials": sd.tolist(),
+        "gamma_sd_samples": tr.sample_sd.tolist(),
+        "dropped": tr.dropped.tolist(),
+    }
+
+
+def scaled(J: npt.ArrayLike) -> list[float]:
+    """Weights scaled so that max_k J_k = 1 (how the paper reports them)."""
+    j = np.asarray(J, dtype=np.float64)
+    m = float(j.max())
+    return (j / m if m > 0 else j).tolist()
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _clean(value: Any) -> Any:
+    """JSON-ready copy: numpy -> python, NaN/inf -> None, tuples -> lists, paths -> str."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, np.bool_ | bool):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+            timeout=10,
+        )
+        return out.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def write_json(settings: Settings, stem: str, payload: dict[str, Any], wall: float) -> Path:
+    """Write `<out>/<stem>.json` = payload plus a "meta" block (command, seeds, timing).
+
+    Args:
+        settings: The run's settings.
+        stem: File stem (the target's FILE).
+        payload: The target's numbers.
+        wall: Wall time of the target in s.
+
+    Returns:
+        The path written.
+    """
+    settings.out.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "command": settings.command,
+        "settings": settings.to_dict(),
+        "wall_seconds": wall,
+        "git_commit": _git_commit(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    path = settings.out / f"{stem}.json"
+    path.write_text(dumps({**payload, "meta": meta}) + "\n")
+    return path
+
+
+def dumps(payload: Any) -> str:
+    """JSON text of a payload: indented, but each list of numbers on one line."""
+    text = json.dumps(_clean(payload), indent=1)
+    return re.sub(
+        r"\[\s+([^\[\]{}\"]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text
+    )
+
+
+@contextmanager
+def figure(
+    settings: Settings, name: str, *args: Any, written: list[str] | None = None, **kwargs: Any
+) -> Iterator[tuple[Figure, Any]]:
+    """Context manager: a new figure (plt.subplots(*args, **kwargs)), saved as `<out>/<name>.png`.
+
+    Args:
+        settings: The run's settings (output directory).
+        name: File stem of the PNG.
+        *args: Passed to plt.subplots.
+        written: If given, the file name is appended to it.
+        **kwargs: Passed to plt.subplots.
+
+    Yields:
+        (fig, axes).
+    """
+    settings.out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(*args, **kwargs)
+    try:
+        yield fig, axes
+        fig.savefig(settings.out / f"{name}.png", dpi=110, bbox_inches="tight")
+        if written is not None:
+            written.append(f"{name}.png")
+    finally:
+        plt.close(fig)
+
+
+def mollweide(ax: Axes, phi: npt.ArrayLike, alpha: npt.ArrayLike, title: str) -> None:
+    """Draw nearest-neighbour directions as a density map on a Mollweide axes.
+
+    Args:
+        ax: An axes made with projection="mollweide".
+        phi: Latitudes in degrees (any shape).
+        alpha: Longitudes in degrees, (phi, alpha) = (0, 0) the direction of motion.
+        title: Axes title.
+    """
+    p = np.radians(np.ravel(phi))
+    a = np.radians(np.ravel(alpha))
+    # Equal-area bins (uniform in sin phi), so a uniform sphere gives a flat map.
+    lon_edges = np.linspace(-np.pi, np.pi, 37)
+    lat_edges = np.arcsin(np.linspace(-1.0, 1.0, 19))
+    h, _, _ = np.histogram2d(a, p, bins=(lon_edges, lat_edges))
+    density = h / max(h.mean(), 1e-300)  # 1 = isotropic
+    mesh = ax.pcolormesh(lon_edges, lat_edges, density.T, cmap="viridis", shading="flat")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title, fontsize=9)
+    ax.tick_params(labelsize=6)
+    plt.colorbar(mesh, ax=ax, shrink=0.6, pad=0.02, label="density / isotropic")
+
+
+def mark_starlings(ax: Axes) -> None:
+    """Mark the empirical starling behaviour (SPEC section 7) on a gamma(n) plot."""
+    n_c, sd = STARLING["n_c"], STARLING["n_c_sd"]
+    ax.axvspan(n_c - sd, n_c + sd, color="tab:orange", alpha=0.12, lw=0)
+    ax.plot(
+        [1],
+        [STARLING["gamma1_min"]],
+        marker="^",
+        color="tab:orange",
+        ls="none",
+        label="starlings: gamma(1) > 0.8; > 1/3 up to n = 6; n_c = 6.5 +- 0.9 (band)",
+    )
+
+
+def plot_gamma_n(ax: Axes, n: Sequence[int], curves: Sequence[tuple[str, Any, Any]]) -> None:
+    """gamma(n) curves with error bars, the isotropic 1/3 line and the starling marks.
+
+    Args:
+        ax: Target axes.
+        n: Ranks.
+        curves: (label, gamma (len(n),), sem (len(n),)) per curve.
+    """
+    for label, g, e in curves:
+        ax.errorbar(n, g, yerr=e, marker="o", ms=3, capsize=2, label=label)
+    ax.axhline(ISOTROPIC, color="k", ls="--", lw=1, label="isotropic 1/3")
+    mark_starlings(ax)
+    ax.set_xlabel("neighbour rank n")
+    ax.set_ylabel("gamma(n)")
+    ax.legend(fontsize=7)
+
+
+class Timer:
+    """Wall-clock timer of a target."""
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+
+    @property
+    def seconds(self) -> float:
+        """Seconds since construction."""
+        return time.perf_counter() - self.t0

@@ -1,0 +1,208 @@
+"""Every reproduction target runs end to end on tiny settings and writes its JSON and PNGs.
+
+One `reproduce all` run (module fixture) with tiny trial counts, a one-generation
+GA and 40-frame observations of 30 agents; each test then checks one target's
+files and keys. The numbers are meaningless at this size; the paper-scale runs
+are in docs/REPRODUCTION.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from optimizers.reproduce import TARGETS, add_parser, common, main
+from optimizers.reproduce.runner import build_parser
+
+TINY = [
+    "--trials", "3",
+    "--param", "n_agents=30",
+    "--param", "n_samples=2",
+    "--nmax", "8",
+    "--generations", "1",
+    "--ga-runs", "1",
+    "--ga-trials", "2",
+    "--survey-weights", "2",
+    "--batch", "64",
+    "--quiet",
+]  # fmt: skip
+
+FILES = {
+    "table3": ("table3", ["table3_angular_maps"]),
+    "j3-sweep": ("j3_sweep", ["j3_sweep"]),
+    "ga": ("ga", ["ga_generations", "ga_best_weights", "ga_hist_gamma", "ga_hist_weights"]),
+    "optimal-metric": (
+        "optimal_metric",
+        ["optimal_metric_gamma_n", "optimal_metric_r3", "optimal_metric_angular_map"],
+    ),
+    "topological": ("topological", ["topological_feasibility"]),
+    "structure": ("structure", ["structure"]),
+    "border-bias": ("border_bias", ["border_bias"]),
+}
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("reproduce")
+    assert main(["all", "--out", str(d), *TINY]) == 0
+    return d
+
+
+def _load(out: Path, target: str) -> dict:
+    stem, _ = FILES[target]
+    return json.loads((out / f"{stem}.json").read_text())
+
+
+def test_every_target_is_tested() -> None:
+    assert set(FILES) == set(TARGETS)
+
+
+@pytest.mark.parametrize("target", list(FILES))
+def test_target_writes_json_and_figures(out: Path, target: str) -> None:
+    data = _load(out, target)
+    _, figs = FILES[target]
+    for name in figs:
+        png = out / f"{name}.png"
+        assert png.is_file(), png
+        assert png.read_bytes()[:8] == PNG_MAGIC
+        assert f"{name}.png" in data["figures"]
+    for name in data["figures"]:
+        assert (out / name).is_file()
+    meta = data["meta"]
+    assert meta["settings"]["trials"] == 3
+    assert "reproduce" in meta["command"]
+    assert meta["wall_seconds"] > 0
+
+
+def test_table3_keys(out: Path) -> None:
+    data = _load(out, "table3")
+    for case in ("crowded", "synchronized", "spread"):
+        row = data[case]
+        for key in ("gamma", "gamma_sd", "fc"):
+            assert isinstance(row[key], float), (case, key)
+        assert 0.0 <= row["gamma"] <= 1.0
+        assert 0.0 <= row["fc"] <= 1.0
+        assert row["trials"] == 3
+    assert data["crowded"]["J"] == [1.0, 0.0, 0.0]
+
+
+def test_j3_sweep_keys(out: Path) -> None:
+    data = _load(out, "j3-sweep")
+    assert data["j3"] == [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0]
+    assert len(data["gamma"]) == len(data["fc"]) == 10
+    assert all(0.0 <= f <= 1.0 for f in data["fc"])
+
+
+def test_ga_keys(out: Path) -> None:
+    data = _load(out, "ga")
+    assert len(data["runs"]) == 1
+    run = data["runs"][0]
+    assert run["stop"] == {"generations": 1}
+    assert [g["generation"] for g in run["generations"]] == [0, 1]
+    assert max(run["J"]) == pytest.approx(1.0)
+    assert run["heldout"]["trials"] == 3
+
+
+def test_optimal_metric_keys(out: Path) -> None:
+    data = _load(out, "optimal-metric")
+    row = data["paper_J"]
+    assert row["J"] == list(common.PAPER_OPTIMAL_METRIC_J)
+    assert row["n"] == list(range(1, 9))
+    assert len(row["gamma"]) == len(row["r3"]) == 8
+    # R^3(n) of the n-th neighbour distance grows with n.
+    assert all(a <= b for a, b in zip(row["r3"], row["r3"][1:], strict=False))
+    # The GA ran first in `all`, so its weights are simulated too.
+    assert data["ga_J"]["J"] == _load(out, "ga")["best_J"]
+
+
+def test_topological_keys(out: Path) -> None:
+    data = _load(out, "topological")
+    names = [r["reading"] for r in data["readings"]]
+    assert names[0] == "faithful"
+    for r in data["readings"]:
+        assert 0 <= r["feasible_weights"] <= r["weights"] == 2
+    assert "stop" in data["ga_faithful"]
+    if data["tuned"] is not None:
+        assert len(data["tuned"]["gamma"]) == 8
+        assert data["tuned"]["weight_order"].count(">") == 3
+
+
+def test_structure_keys(out: Path) -> None:
+    data = _load(out, "structure")
+    assert len(data["metric"]["Gamma"]) == len(data["r"])
+    assert len(data["metric"]["g"]) == len(data["r"])
+
+
+def test_border_bias_keys(out: Path) -> None:
+    data = _load(out, "border-bias")
+    assert set(data["box"]) == {"shortest", "longest", "random"}
+    assert {"none", "sphere"} <= set(data["ellipsoid"])
+    assert len(data["box"]["random"]["gamma"]) == len(data["n"]) == 8
+
+
+def test_json_flag_prints_the_payload(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert main(["border-bias", "--out", str(tmp_path), "--json", *TINY]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    written = json.loads((tmp_path / "border_bias.json").read_text())
+    assert printed["box"] == written["box"]
+
+
+def test_results_do_not_depend_on_the_batch_size(tmp_path: Path) -> None:
+    s1 = common.Settings(
+        out=tmp_path, trials=3, params={"n_agents": 20, "n_samples": 2}, batch=1, progress=False
+    )
+    s3 = common.Settings(
+        out=tmp_path, trials=3, params={"n_agents": 20, "n_samples": 2}, batch=3, progress=False
+    )
+    p = common.model_params("metric", s1)
+    seeds = common.experiment_seeds(0, "test", 3)
+    a = common.observe(p, (1.0, 5.0, 1.4), seeds, s1, n_max=3)
+    b = common.observe(p, (1.0, 5.0, 1.4), seeds, s3, n_max=3)
+    np.testing.assert_array_equal(a.gamma, b.gamma)
+    np.testing.assert_array_equal(a.X, b.X)
+    assert seeds == common.experiment_seeds(0, "test", 3)
+    assert seeds != common.experiment_seeds(0, "other", 3)
+
+
+def test_rate_interval() -> None:
+    r = common.rate([True, False, False, False])
+    assert r["p"] == 0.25
+    assert r["ci_low"] < 0.25 < r["ci_high"]
+    assert common.rate([False] * 10)["ci_low"] == 0.0
+
+
+def test_bad_parameter_is_a_usage_error(tmp_path: Path) -> None:
+    assert main(["table3", "--out", str(tmp_path), "--param", "no_such_field=1"]) == 2
+    assert main(["table3", "--out", str(tmp_path), "--param", "n_agents=1"]) == 2
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["no-such-target"])
+
+
+def test_add_parser_plugs_into_a_cli() -> None:
+    parser = argparse.ArgumentParser(prog="flock-opt")
+    add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["reproduce", "j3-sweep", "--trials", "7", "--json"])
+    assert args.command == "reproduce"
+    assert args.target == "j3-sweep" and args.trials == 7 and args.json
+    assert callable(args.func)
+
+
+def test_flock_opt_cli_runs_reproduce(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    from optimizers import cli
+
+    hook = "optimizers.reproduce:add_parser"
+    if hook not in cli.SUBCOMMANDS:  # until the lead wires it in
+        monkeypatch.setattr(cli, "SUBCOMMANDS", [*cli.SUBCOMMANDS, hook])
+    assert cli.main(["reproduce", "border-bias", "--out", str(tmp_path), "--json", *TINY]) == 0
+    assert json.loads(capsys.readouterr().out)["trials"] == 3
+    assert (tmp_path / "border_bias.png").is_file()
+    assert cli.main(["reproduce", "table3", "--out", str(tmp_path), "--param", "bogus=1"]) == 2
+    assert "flock-opt: error:" in capsys.readouterr().err
