@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: demo test test-slow bench lint clean
 
-$(STAMP): pyproject.toml Makefile
+$(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# The CPU build of torch first: a bare torch requirement (from stable-baselines3)
@@ -17,8 +17,13 @@ $(STAMP): pyproject.toml Makefile
 	$(BIN)/python -m pip install --quiet -e ".[rl,ray,dev]"
 	touch $(STAMP)
 
+# The main job on defaults: the paper's Case 3 weights on 32 trials, then the GA
+# against CMA-ES at an equal budget of 240 episodes on 2 seeds, judged on 32
+# held-out trials (runs/demo/summary.md; re-running reuses finished runs).
 demo: $(STAMP)
 	$(BIN)/python -m flock_env.demo
+	$(BIN)/flock-opt compare --optimizers ga,cmaes --seeds 2 --budget-episodes 240 \
+		--heldout-trials 32 --out runs/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
