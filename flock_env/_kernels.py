@@ -307,11 +307,12 @@ def _topological_agent(
     row: np.ndarray,
     dist: np.ndarray,
     idx: np.ndarray,
+    cbrt: np.ndarray,
 ) -> float:
     """Write agent i of flock b at the next frame into S[1 - src] (topological model).
 
-    row (N,), dist (n_c,) and idx (n_c,) are scratch. Returns agent i's
-    nearest-neighbour distance in m in the input state.
+    row (N,), dist (n_c,) and idx (n_c,) are scratch; cbrt[n - 1] = n^(1/3).
+    Returns agent i's nearest-neighbour distance in m in the input state.
     """
     dst = 1 - src
     _distances_row(S, src, b, i, row)
@@ -343,7 +344,7 @@ def _topological_agent(
         ay += S[src, 4, b, j]
         az += S[src, 5, b, j]
         # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod)
-        if math.sqrt(dist[n]) < ri * (n + 1.0) ** (1.0 / 3.0):
+        if math.sqrt(dist[n]) < ri * cbrt[n]:
             sx += dx
             sy += dy
             sz += dz
@@ -407,12 +408,13 @@ def _agent(
     row: np.ndarray,
     dist: np.ndarray,
     idx: np.ndarray,
+    cbrt: np.ndarray,
 ) -> float:
     """Advance agent i of flock b by one frame: model 0 metric, 1 topological."""
     if model == 0:
         return _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
     return _topological_agent(
-        S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta, row, dist, idx
+        S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta, row, dist, idx, cbrt
     )
 
 
@@ -441,6 +443,7 @@ def _advance_flock(
     row: np.ndarray,
     dist: np.ndarray,
     idx: np.ndarray,
+    cbrt: np.ndarray,
 ) -> None:
     """Run all n_frames frames of flock b serially."""
     N = S.shape[3]
@@ -451,7 +454,7 @@ def _advance_flock(
         for i in range(N):
             d = _agent(
                 model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
-                row, dist, idx,
+                row, dist, idx, cbrt,
             )  # fmt: skip
             dmin = min(dmin, d)
         if f > 0:  # dmin describes the input state, i.e. the state after frame f - 1
@@ -484,13 +487,14 @@ def _run_by_flock(
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
+    cbrt: np.ndarray,
 ) -> None:
     """Driver "flocks": each thread runs every frame of its share of the flocks."""
     for b in prange(S.shape[2]):
         t = numba.get_thread_id()
         _advance_flock(
             model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
-            min_nn, radius, sp, com, rows[t], dists[t], idxs[t],
+            min_nn, radius, sp, com, rows[t], dists[t], idxs[t], cbrt,
         )  # fmt: skip
 
 
@@ -513,12 +517,13 @@ def _run_serial(
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
+    cbrt: np.ndarray,
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
         _advance_flock(
             model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
-            min_nn, radius, sp, com, rows[0], dists[0], idxs[0],
+            min_nn, radius, sp, com, rows[0], dists[0], idxs[0], cbrt,
         )  # fmt: skip
 
 
@@ -541,6 +546,7 @@ def _run_by_agent(
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
+    cbrt: np.ndarray,
 ) -> None:
     """Driver "agents": every frame is split over all B x N agents."""
     B = S.shape[2]
@@ -556,7 +562,7 @@ def _run_by_agent(
             t = numba.get_thread_id()
             nn[b, i] = _agent(
                 model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
-                rows[t], dists[t], idxs[t],
+                rows[t], dists[t], idxs[t], cbrt,
             )  # fmt: skip
         for b in range(B):
             if f > 0:
@@ -580,6 +586,15 @@ def _run_by_agent(
 AGENT_SPLIT_MIN_N = 400
 
 DRIVERS = ("auto", "flocks", "agents", "serial")
+
+
+@njit(cache=True)
+def _cube_roots(k: int) -> np.ndarray:
+    """(k,) table of n^(1/3), n = 1..k: the R_n = |r0| n^(1/3) factors (eq:VS_topo_mod)."""
+    out = np.empty(k)
+    for n in range(k):
+        out[n] = (n + 1.0) ** (1.0 / 3.0)
+    return out
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
@@ -624,7 +639,7 @@ def run(
     args = (
         model, S, J, r0, R, R0, eta, n_c, nearest_separation, n_frames, min_nn, radius,
         np.empty((B, N)), np.empty((B, 3)), np.empty((slots, N)), np.empty((slots, k)),
-        np.zeros((slots, k), dtype=np.int64),
+        np.zeros((slots, k), dtype=np.int64), _cube_roots(k),
     )  # fmt: skip
     if driver == "flocks":
         _run_by_flock(*args)
