@@ -1,13 +1,14 @@
 """Compiled (numba) kernels of synchronous BOIDS frames. Private: use `flock_env.dynamics`.
 
-`run_metric` and `run_topological` advance B flocks of N agents by `n_frames`
-frames. Inside, the state is one array S (2, 6, B, N): two buffers (frame f
+`run` advances B flocks of N agents of either model by `n_frames` frames. Inside, the state is one array S (2, 6, B, N): two buffers (frame f
 reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
 vx, vy, vz (structure of arrays), so that the inner loop over the other agents j
 reads contiguous memory and compiles to SIMD code.
 
-One function updates one agent (`_metric_agent`, `_topological_agent`); three
-drivers only differ in how they loop over it:
+One function updates one agent (`_metric_agent`, `_topological_agent`); all
+helpers are inlined into the drivers (a call per agent with a dozen array
+arguments cost as much as the update itself), and the model test sits outside
+the agent loops. The three drivers only differ in how they loop:
     "flocks": a prange over flocks, each thread running all frames of its flocks
               (one parallel region per call; the default when B >= 2),
     "agents": a prange over the agents of every frame (for one large flock),
@@ -62,7 +63,7 @@ def _heading(
 # ----------------------------------------------------------------------------------
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(inline="always", fastmath=_FAST)
 def _distances_row(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> None:
     """row[j] = |X_j - X_i|^2 in m^2 for every j of flock b (row[i] = 0)."""
     x = S[src, 0, b]
@@ -78,7 +79,7 @@ def _distances_row(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> 
         row[j] = dx * dx + dy * dy + dz * dz
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(inline="always", fastmath=_FAST)
 def _nearest_other(row: np.ndarray, i: int) -> tuple[float, int]:
     """(smallest row[j] over j != i, its index j; the lowest index on ties).
 
@@ -99,7 +100,7 @@ def _nearest_other(row: np.ndarray, i: int) -> tuple[float, int]:
     return best, j1
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _flock_stats(S: np.ndarray, src: int, b: int, sp: np.ndarray, com: np.ndarray) -> None:
     """Speeds sp[b, i] = |V_i| (m per frame) and centre of mass com[b] (m) of flock b."""
     N = S.shape[3]
@@ -119,7 +120,7 @@ def _flock_stats(S: np.ndarray, src: int, b: int, sp: np.ndarray, com: np.ndarra
     com[b, 2] = cz / N
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _radius(S: np.ndarray, src: int, b: int) -> float:
     """max_i |X_i - mean X| in m of flock b."""
     N = S.shape[3]
@@ -142,7 +143,7 @@ def _radius(S: np.ndarray, src: int, b: int) -> float:
     return math.sqrt(r2)
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _nearest(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> float:
     """Distance in m from agent i of flock b to its nearest other agent."""
     _distances_row(S, src, b, i, row)
@@ -155,7 +156,7 @@ def _nearest(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> float:
 # ----------------------------------------------------------------------------------
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(inline="always", fastmath=_FAST)
 def _metric_sums(
     S: np.ndarray, src: int, sp: np.ndarray, b: int, i: int, R2: float, row: np.ndarray
 ) -> tuple[float, float, float, float, float, float, float, float]:
@@ -200,7 +201,7 @@ def _metric_sums(
     return cnt, cx, cy, cz, ax, ay, az, spd
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(inline="always", fastmath=_FAST)
 def _metric_agent(
     S: np.ndarray,
     src: int,
@@ -266,7 +267,7 @@ def _metric_agent(
 # ----------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np.ndarray) -> None:
     """dist[:n_c], idx[:n_c] = the n_c smallest row[j], j != i, ascending.
 
@@ -290,7 +291,7 @@ def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np
                 m += 1
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(inline="always", fastmath=_FAST)
 def _topological_agent(
     S: np.ndarray,
     src: int,
@@ -389,41 +390,12 @@ def _topological_agent(
     return math.sqrt(dist[0])
 
 
-@njit(cache=True)
-def _agent(
-    model: int,
-    S: np.ndarray,
-    src: int,
-    sp: np.ndarray,
-    com: np.ndarray,
-    J: np.ndarray,
-    r0: np.ndarray,
-    b: int,
-    i: int,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    row: np.ndarray,
-    dist: np.ndarray,
-    idx: np.ndarray,
-    cbrt: np.ndarray,
-) -> float:
-    """Advance agent i of flock b by one frame: model 0 metric, 1 topological."""
-    if model == 0:
-        return _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
-    return _topological_agent(
-        S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta, row, dist, idx, cbrt
-    )
-
-
 # ----------------------------------------------------------------------------------
 # Drivers: n_frames frames, with the per-frame statistics
 # ----------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _advance_flock(
     model: int,
     S: np.ndarray,
@@ -451,12 +423,17 @@ def _advance_flock(
         src = f % 2
         _flock_stats(S, src, b, sp, com)
         dmin = np.inf
-        for i in range(N):
-            d = _agent(
-                model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
-                row, dist, idx, cbrt,
-            )  # fmt: skip
-            dmin = min(dmin, d)
+        # The model test is outside the agent loop so that each loop holds one model.
+        if model == 0:
+            for i in range(N):
+                dmin = min(dmin, _metric_agent(S, src, sp, J, b, i, R, R0, eta, row))
+        else:
+            for i in range(N):
+                d = _topological_agent(
+                    S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta,
+                    row, dist, idx, cbrt,
+                )  # fmt: skip
+                dmin = min(dmin, d)
         if f > 0:  # dmin describes the input state, i.e. the state after frame f - 1
             min_nn[b, f - 1] = dmin
         radius[b, f] = _radius(S, 1 - src, b)
@@ -527,7 +504,7 @@ def _run_serial(
         )  # fmt: skip
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=_FAST)
 def _run_by_agent(
     model: int,
     S: np.ndarray,
@@ -556,14 +533,21 @@ def _run_by_agent(
         src = f % 2
         for b in range(B):
             _flock_stats(S, src, b, sp, com)
-        for k in prange(B * N):
-            b = k // N
-            i = k - b * N
-            t = numba.get_thread_id()
-            nn[b, i] = _agent(
-                model, S, src, sp, com, J, r0, b, i, R, R0, eta, n_c, nearest_separation,
-                rows[t], dists[t], idxs[t], cbrt,
-            )  # fmt: skip
+        if model == 0:
+            for k in prange(B * N):
+                b = k // N
+                i = k - b * N
+                row = rows[numba.get_thread_id()]
+                nn[b, i] = _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
+        else:
+            for k in prange(B * N):
+                b = k // N
+                i = k - b * N
+                t = numba.get_thread_id()
+                nn[b, i] = _topological_agent(
+                    S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta,
+                    rows[t], dists[t], idxs[t], cbrt,
+                )  # fmt: skip
         for b in range(B):
             if f > 0:
                 min_nn[b, f - 1] = nn[b].min()
