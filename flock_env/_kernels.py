@@ -20,7 +20,7 @@ Interface arrays are float64 and C-contiguous:
     X, V  (B, N, 3)  positions in m, velocities in m per frame
     J     (B, N, K)  interaction weights (K = 3 metric, 4 topological)
     r0    (B, N)     per-agent separation radius base in m (topological)
-Outputs filled in place:
+`run` also returns:
     min_nn (B, n_frames)  min over agents of the nearest-neighbour distance (m)
                           of the state after each frame
     radius (B, n_frames)  max_i |X_i - mean X| (m) of the state after each frame
