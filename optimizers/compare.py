@@ -85,6 +85,7 @@ __all__ = [
     "CompareConfig",
     "RunSummary",
     "add_parser",
+    "anytime_table",
     "convergence_curves",
     "main",
     "parse_entries",
@@ -657,6 +658,53 @@ def _markdown(cfg: CompareConfig, rows: Sequence[dict[str, Any]], n_seeds: int) 
     return head + "\n".join(lines) + foot
 
 
+def anytime_table(
+    cfg: CompareConfig,
+    runs: Sequence[RunSummary],
+    fractions: Sequence[float] = (1 / 8, 1 / 4, 1 / 2, 1),
+) -> tuple[list[int], dict[str, list[float]]]:
+    """Median best feasible search fitness of each entry at fractions of the budget.
+
+    Args:
+        cfg: The comparison.
+        runs: Its finished runs.
+        fractions: Budget fractions.
+
+    Returns:
+        (episode counts, {label: medians (NaN where fewer than half the runs had
+        a feasible evaluation yet)}).
+    """
+    points = [round(f * cfg.budget_episodes) for f in fractions]
+    table = {}
+    for label in cfg.labels:
+        mine = [r for r in runs if r.optimizer == label]
+        if not mine:
+            continue
+        c = convergence_curves(mine, points)
+        with np.errstate(invalid="ignore"):
+            med = np.percentile(c, 50, axis=0)
+        table[label] = [float(v) if math.isfinite(v) else math.nan for v in med]
+    return points, table
+
+
+def _anytime_markdown(cfg: CompareConfig, runs: Sequence[RunSummary]) -> str:
+    points, table = anytime_table(cfg, runs)
+    if not table:
+        return ""
+    lines = [
+        "",
+        "Best feasible search gamma(1) so far (median over seeds; biased upwards, the "
+        "maximum of noisy estimates) after a share of the budget:",
+        "",
+        "| optimiser | " + " | ".join(f"{p} episodes" for p in points) + " |",
+        "|---|" + "---|" * len(points),
+    ]
+    for label, med in table.items():
+        cells = " | ".join("" if not math.isfinite(v) else f"{v:.4f}" for v in med)
+        lines.append(f"| {label} | {cells} |")
+    return "\n".join(lines) + "\n"
+
+
 def convergence_curves(runs: Sequence[RunSummary], grid: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Best feasible search fitness so far of each run on an episode grid.
 
@@ -767,7 +815,8 @@ def summarize(cfg: CompareConfig, out: str | Path) -> list[RunSummary]:
     rows = optimizer_rows(cfg, runs)
     _write_csv(out / "summary.csv", rows)
     n_seeds = len({r.seed for r in runs})
-    (out / "summary.md").write_text(_markdown(cfg, rows, n_seeds), encoding="utf-8")
+    text = _markdown(cfg, rows, n_seeds) + _anytime_markdown(cfg, runs)
+    (out / "summary.md").write_text(text, encoding="utf-8")
     plot_convergence(cfg, runs, out / "convergence.png")
     return runs
 

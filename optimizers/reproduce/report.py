@@ -206,18 +206,21 @@ def rows(out: Path) -> list[Row]:
                     _cmd(tp),
                 )
             )
-        gf = tp["ga_faithful"]
-        table.append(
-            (
-                "Topological GA, faithful default",
-                "converges, gamma > 1/3 up to n = 6",
-                f"stop {gf['stop']}; {gf['init_feasible']} feasible of {gf['init_evaluations']} "
-                f"initial draws",
-                "8 per evaluation",
-                f"GA seed {gf['seed']}",
-                _cmd(tp),
+        attempts = tp.get("ga_attempts") or [{"reading": "faithful", **tp["ga_faithful"]}]
+        for a in attempts:
+            best = a.get("best_search_gamma")
+            table.append(
+                (
+                    f"Topological GA on reading `{a['reading']}`",
+                    "converges, gamma > 1/3 up to n = 6",
+                    f"stop {a['stop']}; {a['init_feasible']} feasible of "
+                    f"{a['init_evaluations']} initial draws"
+                    + (f"; best search gamma {best:.3f}" if best is not None else ""),
+                    "8 per evaluation",
+                    f"GA seed {tp['meta']['settings']['seed']}",
+                    _cmd(tp),
+                )
             )
-        )
         t = tp.get("tuned")
         if t:
             table.append(

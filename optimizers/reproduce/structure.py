@@ -64,6 +64,18 @@ def run(settings: common.Settings) -> dict[str, Any]:
             tuned["J"],
             f"GA-tuned J, reading {tuned['reading']!r}",
         )
+    else:
+        # No GA-tuned topological flock: the survey's best feasible J of the reading
+        # whose side trials collided least (ties: the first in READINGS order).
+        found = [r for r in topo["readings"] if r.get("best_feasible")]
+        if found:
+            r = min(found, key=lambda r: r["best_feasible"]["fc"])
+            models["topological"] = (
+                common.model_params("topological", settings, **r["reading_params"]),
+                r["best_feasible_J"],
+                f"survey J (not GA-tuned), reading {r['reading']!r}, "
+                f"FC {100 * r['best_feasible']['fc']:.0f}%",
+            )
     payload: dict[str, Any] = {"r": RADII.tolist(), "r_unit": "m", "trials": m, "topological": None}
     for key, (params, J, what) in models.items():
         seeds = common.experiment_seeds(settings.seed, f"structure/{key}", m)
@@ -87,7 +99,16 @@ def run(settings: common.Settings) -> dict[str, Any]:
             # Smallest r where Gamma reaches half its maximum: where the density "rises".
             "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
         }
-    payload["note"] = "topological omitted: no feasible reading was tuned" if tuned is None else ""
+    payload["note"] = (
+        ""
+        if tuned is not None
+        else "no GA-tuned topological flock; "
+        + (
+            "topological = " + models["topological"][2]
+            if "topological" in models
+            else "topological omitted"
+        )
+    )
     figures: list[str] = []
     keys = [k for k in ("metric", "topological") if payload.get(k)]
     with common.figure(

@@ -153,7 +153,7 @@ def weight_order(J: list[float]) -> str:
 
 def _tuned_reading(
     settings: common.Settings, readings: list[dict[str, Any]], ga_faithful: dict[str, Any]
-) -> tuple[str | None, dict[str, Any] | None, list[str]]:
+) -> tuple[str | None, dict[str, Any] | None, list[dict[str, Any]]]:
     """Pick the reading to tune, by a rule fixed before any run, and run its GA.
 
     The faithful default if its GA found a feasible J. Otherwise the readings of
@@ -162,18 +162,18 @@ def _tuned_reading(
     feasible population.
 
     Returns:
-        (reading name or None, its GA record or None, the readings whose GA ran).
+        (reading name or None, its GA record or None, a summary of every GA
+        that ran, the faithful one first).
     """
+    attempts = [_attempt("faithful", ga_faithful)]
     if ga_faithful.get("x") is not None:
-        return "faithful", ga_faithful, ["faithful"]
+        return "faithful", ga_faithful, attempts
     others = readings[1:]
     candidates = [r for r in others if r["feasible_weights"] >= 2] or [
         r for r in others if r["feasible_weights"] >= 1
     ]
-    tried = ["faithful"]
     for r in candidates[:MAX_GA_TRIES]:
         name = r["reading"]
-        tried.append(name)
         ga = run_ga(
             "Flock-Topological-v0",
             settings,
@@ -181,9 +181,22 @@ def _tuned_reading(
             env_kwargs=dict(READINGS)[name],
             desc=f"GA topological {name}",
         )
+        attempts.append(_attempt(name, ga))
         if ga.get("x") is not None:
-            return name, ga, tried
-    return None, None, tried
+            return name, ga, attempts
+    return None, None, attempts
+
+
+def _attempt(name: str, ga: dict[str, Any]) -> dict[str, Any]:
+    """What one GA run on a reading achieved (JSON-ready)."""
+    keys = ("stop", "evaluations", "episodes", "init_evaluations", "init_feasible")
+    return {
+        "reading": name,
+        **{k: ga.get(k) for k in keys},
+        "best_search_gamma": ga.get("best_search_gamma"),
+        "best_search_J": ga.get("best_search_J"),
+        "completed_generations": max(len(ga.get("generations") or []) - 1, 0),
+    }
 
 
 def run(settings: common.Settings) -> dict[str, Any]:
@@ -214,9 +227,9 @@ def run(settings: common.Settings) -> dict[str, Any]:
         "Flock-Topological-v0", settings, settings.seed, desc="GA topological faithful"
     )
     payload["ga_faithful"] = ga_faithful
-    tuned_name, ga, tried = _tuned_reading(settings, readings, ga_faithful)
+    tuned_name, ga, attempts = _tuned_reading(settings, readings, ga_faithful)
     payload["tuned"] = None
-    payload["ga_tried"] = tried
+    payload["ga_attempts"] = attempts
     if tuned_name is not None and ga is not None:
         ov = dict(READINGS)[tuned_name]
         params = common.model_params("topological", settings, **ov)
@@ -250,12 +263,15 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
         ax,
     ):
         y = np.arange(len(readings))
-        ax.barh(y - 0.2, [r["fc"] for r in readings], 0.4, label="FC (share of trials)")
+        ax.barh(y - 0.27, [r["fc"] for r in readings], 0.27, label="FC (share of trials)")
         ax.barh(
-            y + 0.2,
+            y, [r["breakup_rate"] for r in readings], 0.27, label="breaking-up (share of trials)"
+        )
+        ax.barh(
+            y + 0.27,
             [r["feasible_weights"] / r["weights"] for r in readings],
-            0.4,
-            label="feasible J (share of survey)",
+            0.27,
+            label="feasible J (share of the survey's J)",
         )
         ax.set_yticks(y, [r["reading"] for r in readings], fontsize=7)
         ax.invert_yaxis()
@@ -296,25 +312,29 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
             ax.set_title(
                 "topological model (n_c = 6): gamma(n) of the feasible readings", fontsize=9
             )
+    r3_curves = [
+        (f"{r['reading']} (best survey J)", r["best_feasible"])
+        for r in readings
+        if r.get("best_feasible")
+    ]
     if tuned is not None:
-        n = list(range(1, len(tuned["r3"]) + 1))
+        r3_curves.insert(0, (f"{tuned['reading']}: GA J", tuned))
+    if r3_curves:
         with common.figure(settings, "topological_r3", figsize=(6, 4), written=written) as (
             fig,
             ax,
         ):
-            ax.errorbar(
-                n,
-                tuned["r3"],
-                yerr=tuned["r3_sem"],
-                marker="o",
-                ms=3,
-                capsize=2,
-                label=f"topological, {tuned['reading']}",
-            )
+            for label, c in r3_curves:
+                n = list(range(1, len(c["r3"]) + 1))
+                ax.errorbar(n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=label)
             ax.set_xlabel("neighbour rank n")
             ax.set_ylabel("R^3(n) [m^3]")
-            ax.legend(fontsize=8)
-            ax.set_title("R^3(n) of the final states (paper: increases monotonically)", fontsize=9)
+            ax.legend(fontsize=7)
+            ax.set_title(
+                "topological R^3(n) of the final states (paper: increases monotonically)",
+                fontsize=9,
+            )
+    if tuned is not None:
         ga = tuned["ga"] if isinstance(tuned["ga"], dict) else payload["ga_faithful"]
         with common.figure(
             settings, "topological_ga", 1, 2, figsize=(10, 3.6), written=written

@@ -206,3 +206,25 @@ def test_flock_opt_cli_runs_reproduce(
     assert (tmp_path / "border_bias.png").is_file()
     assert cli.main(["reproduce", "table3", "--out", str(tmp_path), "--param", "bogus=1"]) == 2
     assert "flock-opt: error:" in capsys.readouterr().err
+
+
+def test_report_table_has_one_well_formed_row_per_number(out: Path) -> None:
+    from optimizers.reproduce import report
+
+    md = report.markdown(out)
+    lines = md.strip().splitlines()
+    assert lines[0].startswith("| quantity | paper | ours |")
+    body = lines[2:]
+    assert len(body) >= 25
+    for line in body:
+        assert line.count(" | ") == 5, line  # six cells, no stray pipe inside a cell
+    for needle in (
+        "Table 3 Crowded",
+        "J3 sweep",
+        "GA run 1",
+        "Optimal metric",
+        "Topological",
+        "Gamma(r) metric",
+        "Border bias",
+    ):
+        assert needle in md, needle
