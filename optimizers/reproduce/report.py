@@ -187,20 +187,22 @@ def rows(out: Path) -> list[Row]:
     tp = _load(out, "topological")
     if tp:
         for r in tp["readings"]:
-            bf = r.get("best_feasible")
+            bf = r.get("representative")
             extra = ""
             if bf:
                 extra = (
-                    f"; best feasible J={tuple(round(v, 3) for v in r['best_feasible_J'])}: "
+                    f"; {r['representative_why']}: "
+                    f"J={tuple(round(v, 3) for v in r['representative_J'])} on {bf['trials']} "
+                    f"trials: FC {_pct(bf['fc'])}, breaking-up {_pct(bf['breakup_rate'])}, "
                     f"gamma(1) {_g(bf['gamma'][0], bf['gamma_sem'][0])}, gamma > 1/3 at "
-                    f"n = {_ranks(bf['ranks_above_isotropic'])}, FC {_pct(bf['fc'])} "
-                    f"({bf['trials']} trials)"
+                    f"n = {_ranks(bf['ranks_above_isotropic'])}"
                 )
             table.append(
                 (
                     f"Topological reading `{r['reading']}`: feasible J in the survey",
                     "GA optima exist (collision-free)",
-                    f"{r['feasible_weights']}/{r['weights']} feasible; FC {_pct(r['fc'])}{extra}",
+                    f"{r['feasible_weights']}/{r['weights']} feasible; FC {_pct(r['fc'])}, "
+                    f"breaking-up {_pct(r['breakup_rate'])}{extra}",
                     f"{r['trials_per_weight']} per J",
                     _seed(tp, "topological/survey"),
                     _cmd(tp),

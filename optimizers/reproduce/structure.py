@@ -65,16 +65,16 @@ def run(settings: common.Settings) -> dict[str, Any]:
             f"GA-tuned J, reading {tuned['reading']!r}",
         )
     else:
-        # No GA-tuned topological flock: the survey's best feasible J of the reading
-        # whose side trials collided least (ties: the first in READINGS order).
-        found = [r for r in topo["readings"] if r.get("best_feasible")]
+        # No GA-tuned topological flock: the representative J (topological.py) of the
+        # reading whose side trials collided least (ties: the first in READINGS order).
+        found = [r for r in topo["readings"] if r.get("representative")]
         if found:
-            r = min(found, key=lambda r: r["best_feasible"]["fc"])
+            r = min(found, key=lambda r: r["representative"]["fc"])
             models["topological"] = (
                 common.model_params("topological", settings, **r["reading_params"]),
-                r["best_feasible_J"],
+                r["representative_J"],
                 f"survey J (not GA-tuned), reading {r['reading']!r}, "
-                f"FC {100 * r['best_feasible']['fc']:.0f}%",
+                f"FC {100 * r['representative']['fc']:.0f}%",
             )
     payload: dict[str, Any] = {"r": RADII.tolist(), "r_unit": "m", "trials": m, "topological": None}
     for key, (params, J, what) in models.items():

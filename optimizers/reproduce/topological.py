@@ -11,7 +11,9 @@ in topological.json:
    each observed on `settings.ga_trials` trials (the GA's feasibility test: a J
    is feasible iff none of its trials collides or breaks up). Reported per
    reading: feasible J, FC, breaking-up rate, median first-collision time, and
-   gamma(n) of the best feasible J on `settings.side` trials.
+   gamma(n), R^3(n), FC of a representative J on `settings.side` trials (the
+   best feasible J of the survey; without one, the J with the fewest colliding
+   or breaking-up trials, ties to the highest fitness).
 2. The paper's GA on Flock-Topological-v0 with the faithful default (four
    weights), as the paper did. Where no feasible J exists its initialisation
    fails, and that is the result.
@@ -142,6 +144,14 @@ def survey(
         k = int(np.flatnonzero(feasible)[np.argmax(fit[feasible])])
         out["best_feasible_J"] = Js[k].tolist()
         out["best_feasible_fitness"] = float(fit[k])
+        why = "the survey's best feasible J"
+    else:
+        # No feasible J: the one with the fewest violating trials, then the highest fitness.
+        bad = (c | b).sum(axis=1)
+        k = int(np.lexsort((-fit, bad))[0])
+        why = f"no feasible J; the J with the fewest violating trials ({int(bad[k])}/{t})"
+    out["representative_J"] = Js[k].tolist()
+    out["representative_why"] = why
     return out
 
 
@@ -212,17 +222,15 @@ def run(settings: common.Settings) -> dict[str, Any]:
     Js = survey_weights(settings)
     readings = [survey(settings, name, ov, Js) for name, ov in READINGS]
     payload: dict[str, Any] = {"readings": readings, "survey_J": Js.tolist()}
-    # gamma(n) of the best feasible J of every reading with one.
+    # gamma(n), R^3(n) and FC of every reading's representative J (its best feasible
+    # J, else its least violating one) on settings.side trials.
     for r in readings:
-        if "best_feasible_J" in r:
-            params = common.model_params("topological", settings, **r["reading_params"])
-            seeds = common.experiment_seeds(
-                settings.seed, f"topological/{r['reading']}", settings.side
-            )
-            tr = common.observe(
-                params, r["best_feasible_J"], seeds, settings, desc=f"best J {r['reading']}"
-            )
-            r["best_feasible"] = summarise(tr, settings.n_max_for(params))
+        params = common.model_params("topological", settings, **r["reading_params"])
+        seeds = common.experiment_seeds(settings.seed, f"topological/{r['reading']}", settings.side)
+        tr = common.observe(
+            params, r["representative_J"], seeds, settings, desc=f"J of {r['reading']}"
+        )
+        r["representative"] = summarise(tr, settings.n_max_for(params))
     ga_faithful = run_ga(
         "Flock-Topological-v0", settings, settings.seed, desc="GA topological faithful"
     )
@@ -284,12 +292,12 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
         )
     curves = [
         (
-            f"{r['reading']} (best survey J, {r['best_feasible']['trials']} trials)",
-            r["best_feasible"]["gamma"],
-            r["best_feasible"]["gamma_sem"],
+            f"{r['reading']}: FC {100 * r['representative']['fc']:.0f}%",
+            r["representative"]["gamma"],
+            r["representative"]["gamma_sem"],
         )
         for r in readings
-        if r.get("best_feasible")
+        if r.get("representative")
     ]
     tuned = payload["tuned"]
     if tuned is not None:
@@ -310,12 +318,13 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
         ):
             common.plot_gamma_n(ax, n, curves)
             ax.set_title(
-                "topological model (n_c = 6): gamma(n) of the feasible readings", fontsize=9
+                "topological model (n_c = 6): gamma(n) of each reading's representative J",
+                fontsize=9,
             )
     r3_curves = [
-        (f"{r['reading']} (best survey J)", r["best_feasible"])
+        (f"{r['reading']}: FC {100 * r['representative']['fc']:.0f}%", r["representative"])
         for r in readings
-        if r.get("best_feasible")
+        if r.get("representative")
     ]
     if tuned is not None:
         r3_curves.insert(0, (f"{tuned['reading']}: GA J", tuned))

@@ -127,6 +127,9 @@ def test_topological_keys(out: Path) -> None:
     assert names[0] == "faithful"
     for r in data["readings"]:
         assert 0 <= r["feasible_weights"] <= r["weights"] == 2
+        assert r["representative_J"] in data["survey_J"]
+        assert len(r["representative"]["gamma"]) == 8
+    assert data["ga_attempts"][0]["reading"] == "faithful"
     assert "stop" in data["ga_faithful"]
     if data["tuned"] is not None:
         assert len(data["tuned"]["gamma"]) == 8
