@@ -1,6 +1,7 @@
 """Compiled (numba) kernels of synchronous BOIDS frames. Private: use `flock_env.dynamics`.
 
-`run` advances B flocks of N agents of either model by `n_frames` frames. Inside, the state is one array S (2, 6, B, N): two buffers (frame f
+`run` advances B flocks of N agents of either model by `n_frames` frames.
+Inside, the state is one array S (2, 6, B, N): two buffers (frame f
 reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
 vx, vy, vz (structure of arrays), so that the inner loop over the other agents j
 reads contiguous memory and compiles to SIMD code.

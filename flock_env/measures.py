@@ -247,13 +247,21 @@ def _neighbour_directions(x: FloatArray, idx_n: IntArray) -> FloatArray:
     return unit(xj - x)
 
 
+def _semi_axes(x: FloatArray) -> FloatArray:
+    """Semi-axes (..., 3) in m, ascending, of the moment-matched uniform ellipsoid.
+
+    Args: checked positions (..., N, 3) in m.
+    """
+    d = x - x.mean(axis=-2, keepdims=True)
+    cov = np.einsum("...ia,...ib->...ab", d, d) / x.shape[-2]  # 1/N moment, no ddof
+    # A uniform ellipsoid of semi-axis a has second moment a^2 / 5 along it.
+    return np.sqrt(5.0 * np.maximum(np.linalg.eigvalsh(cov), 0.0))
+
+
 def _sphere_mask(x: FloatArray) -> BoolArray:
     """Sphere-extraction centres of checked positions (..., N, 3)."""
     d = x - x.mean(axis=-2, keepdims=True)
-    cov = np.einsum("...ia,...ib->...ab", d, d) / x.shape[-2]  # 1/N moment, no ddof
-    lam_min = np.maximum(np.linalg.eigvalsh(cov)[..., 0], 0.0)
-    # A uniform ellipsoid of semi-axis a has second moment a^2 / 5 along it.
-    r_s = np.sqrt(5.0 * lam_min)
+    r_s = _semi_axes(x)[..., 0]  # the inscribed sphere's radius
     dist = np.sqrt(np.sum(d * d, axis=-1))
     return dist < r_s[..., None]
 
@@ -489,6 +497,24 @@ def flock_radius(X: npt.ArrayLike) -> FloatArray:
     x = _as_points(X)
     d = x - x.mean(axis=-2, keepdims=True)
     return np.sqrt(np.max(np.sum(d * d, axis=-1), axis=-1))
+
+
+def principal_semi_axes(X: npt.ArrayLike) -> FloatArray:
+    """Semi-axes of the uniform ellipsoid with the flock's second moments.
+
+    sqrt(5 lambda_k), lambda_k the eigenvalues of the covariance
+    mean_i (X_i - mean X)(X_i - mean X)^T (a uniform ellipsoid of semi-axes a_k
+    has variance a_k^2 / 5 along axis k; the "sphere" border uses the smallest).
+    Their ratios are the flock's aspect ratios, I1 : I2 : I3 of Ballerini et al.
+    2008 (starlings: about 1 : 2.8 : 5.6, SPEC section 7).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+
+    Returns:
+        Semi-axes in m, ascending, shape (..., 3); zeros for coincident agents.
+    """
+    return _semi_axes(_as_points(X))
 
 
 def collided(X: npt.ArrayLike, body_length: float) -> BoolArray:

@@ -537,3 +537,27 @@ def test_sphere_only_equals_plain_gamma_of_the_extracted_subflock():
         np.testing.assert_allclose(g[b], sub, rtol=0, atol=1e-14)
     # "sphere" keeps all agents as neighbours, so it differs from it.
     assert not np.allclose(g, m.gamma(x, v, ns, border="sphere"))
+
+
+def test_principal_semi_axes_of_a_uniform_ellipsoid():
+    # Uniform points in an ellipsoid of semi-axes (1, 2.8, 5.6) m, rotated: the
+    # moment estimate recovers the semi-axes (ascending) to sampling accuracy,
+    # and the ratios are Ballerini et al.'s I1 : I2 : I3.
+    rng = np.random.default_rng(3)
+    a = np.array([5.6, 1.0, 2.8])
+    p = rng.normal(size=(200_000, 3))
+    p *= (rng.random(200_000) ** (1 / 3) / np.linalg.norm(p, axis=1))[:, None]
+    x = Rotation.random(random_state=4).apply(p * a)
+    axes = m.principal_semi_axes(x)
+    np.testing.assert_allclose(axes, np.sort(a), rtol=0.01)
+    np.testing.assert_allclose(axes / axes[0], [1.0, 2.8, 5.6], rtol=0.02)
+
+
+def test_principal_semi_axes_batch_and_degenerate():
+    # A 2-agent flock along x at distance 2: variance 1 along x, 0 elsewhere.
+    x = np.array([[[-1.0, 0, 0], [1.0, 0, 0]], [[0.0, 0, 0], [0.0, 0, 0]]])
+    axes = m.principal_semi_axes(x)
+    np.testing.assert_allclose(axes, [[0, 0, math.sqrt(5)], [0, 0, 0]], atol=1e-15)
+    assert np.all(np.isfinite(axes))
+    with pytest.raises(ValueError, match="X"):
+        m.principal_semi_axes(np.zeros((3, 2)))

@@ -173,6 +173,18 @@ def rows(out: Path) -> list[Row]:
                     _cmd(om),
                 )
             )
+            table.append(
+                (
+                    f"Optimal metric ({lbl}) against starlings: gamma(1); ranks with "
+                    "gamma > 1/3 (by > 2 SE)",
+                    "starlings (not the paper's flock): gamma(1) > 0.8; n = 1-6",
+                    f"{_g(c['gamma'][0], c['gamma_sem'][0])}; "
+                    f"n = {_ranks(c['ranks_above_isotropic'])}",
+                    str(c["trials"]),
+                    _seed(om, "optimal-metric"),
+                    _cmd(om),
+                )
+            )
             rr = c["r3_ratio_to_n1"]
             table.append(
                 (
@@ -282,6 +294,18 @@ def rows(out: Path) -> list[Row]:
                         _cmd(st),
                     )
                 )
+                if "aspect" in s:
+                    a, e = s["aspect"], s["aspect_sem"]
+                    table.append(
+                        (
+                            f"Aspect ratio I1 : I2 : I3 of the {key} flock (final states)",
+                            "starlings: 1 : 2.8 : 5.6",
+                            f"1 : {_g(a[1], e[1])} : {_g(a[2], e[2])}",
+                            str(st["trials"]),
+                            _seed(st, f"structure/{key}"),
+                            _cmd(st),
+                        )
+                    )
     bb = _load(out, "border_bias")
     if bb:
         for h in ("shortest", "longest", "random"):

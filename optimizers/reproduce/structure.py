@@ -10,6 +10,8 @@ final states of `settings.side` trials of each model:
   (the `topological` target is run first when that file is missing).
 The paper: the metric Gamma and g rise suddenly around R0 = 1.09 m; the
 topological ones rise gradually from r = 0.4 m < R0 = 0.73 m, close to starlings.
+Also recorded: the flocks' aspect ratios I1 : I2 : I3 (measures.principal_semi_axes),
+against the starlings' 1 : 2.8 : 5.6.
 """
 
 from __future__ import annotations
@@ -84,6 +86,11 @@ def run(settings: common.Settings) -> dict[str, Any]:
         g = measures.g_r(tr.X, RADII)
         Gm, Ge, _ = common.mean_sem(G, axis=0)
         gm, ge, _ = common.mean_sem(g, axis=0)
+        # Aspect ratios I1 : I2 : I3 of the final states (Ballerini et al. 2008);
+        # a flat flock (shortest axis 0) has no finite ratio and is left out.
+        axes = measures.principal_semi_axes(tr.X)  # (M, 3), m, ascending
+        solid = axes[:, 0] > 0.0
+        am, ae, _ = common.mean_sem(axes[solid] / axes[solid, :1], axis=0)
         payload[key] = {
             "J": J,
             "what": what,
@@ -94,11 +101,15 @@ def run(settings: common.Settings) -> dict[str, Any]:
             "g": gm.tolist(),
             "g_sem": ge.tolist(),
             "Gamma_unit": "m^-3",
+            "semi_axes": common.mean_sem(axes, axis=0)[0].tolist(),
+            "aspect": am.tolist(),
+            "aspect_sem": ae.tolist(),
             "fc": float(tr.collided.mean()),
             "breakup_rate": float(tr.broke_up.mean()),
             # Smallest r where Gamma reaches half its maximum: where the density "rises".
             "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
         }
+    payload["starlings_aspect"] = list(common.STARLING["aspect"])
     payload["note"] = (
         ""
         if tuned is not None

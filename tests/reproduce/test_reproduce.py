@@ -140,6 +140,8 @@ def test_structure_keys(out: Path) -> None:
     data = _load(out, "structure")
     assert len(data["metric"]["Gamma"]) == len(data["r"])
     assert len(data["metric"]["g"]) == len(data["r"])
+    aspect = data["metric"]["aspect"]
+    assert aspect[0] == 1.0 and 1.0 <= aspect[1] <= aspect[2]
 
 
 def test_border_bias_keys(out: Path) -> None:
