@@ -50,7 +50,8 @@ Conventions:
       (the slab is not an ellipsoid); "hanisch" removes it.
     * Structure (paper section on R^3, Gamma and g): ``R^3(n) = (mean_i r_i,j(n))^3``;
       ``Gamma(r)`` counts the other agents (never i itself) with ``r_ij <= r``;
-      ``g(r) = Gamma + (r/3) dGamma/dr`` with ``np.gradient`` on the given grid.
+      ``g(r) = Gamma + (r/3) dGamma/dr`` with ``np.gradient`` on the given grid;
+      ``principal_semi_axes`` gives the flock's shape (aspect ratios I1 : I2 : I3).
     * ``angular_map`` gives the nearest-neighbour direction as latitude phi and
       longitude alpha (degrees) in a frame whose x axis is Vhat, so that
       ``cos^2 phi cos^2 alpha = (u . Vhat)^2``.

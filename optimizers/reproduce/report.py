@@ -236,6 +236,24 @@ def rows(out: Path) -> list[Row]:
                 )
             )
         t = tp.get("tuned")
+        if not t:
+            # The paper's topological numbers, each unmatched: no GA reached a flock.
+            for claim, paper in (
+                ("order of weights", "J2 > J3 > J4 > J1"),
+                ("ranks with gamma > 1/3; anti-anisotropy", "n = 1-6; none"),
+                ("R^3(n) increases monotonically", "yes"),
+            ):
+                table.append(
+                    (
+                        f"Topological, GA-tuned J: {claim}",
+                        paper,
+                        "not measurable: no GA found a feasible J on any reading "
+                        "(see the rows above and the Topological section)",
+                        "-",
+                        f"GA seed {tp['meta']['settings']['seed']}",
+                        _cmd(tp),
+                    )
+                )
         if t:
             table.append(
                 (
@@ -348,5 +366,77 @@ def markdown(out: Path) -> str:
     return head + "".join("| " + " | ".join(r) + " |\n" for r in rows(out))
 
 
+#: JSON stems of the targets, in the order `reproduce all` runs them.
+STEMS: tuple[str, ...] = (
+    "table3",
+    "j3_sweep",
+    "ga",
+    "optimal_metric",
+    "topological",
+    "structure",
+    "border_bias",
+)
+
+
+def timings(out: Path) -> str:
+    """Wall time, commit and command of every target's JSON in `out`, as Markdown."""
+    lines = [
+        "| target | wall time (s) | git commit | finished | command |",
+        "|---|---|---|---|---|",
+    ]
+    total = 0.0
+    for stem in STEMS:
+        d = _load(out, stem)
+        if d is None:
+            continue
+        meta = d["meta"]
+        total += meta["wall_seconds"]
+        lines.append(
+            f"| {stem} | {meta['wall_seconds']:.0f} | {str(meta.get('git_commit'))[:7]} | "
+            f"{meta.get('finished', '')} | `{meta['command']}` |"
+        )
+    lines.append(f"| sum | {total:.0f} ({total / 3600:.2f} h) | | | |")
+    return "\n".join(lines) + "\n"
+
+
+def splice(doc: str, name: str, text: str) -> str:
+    """Replace the text between `<!-- name:begin -->` and `<!-- name:end -->`.
+
+    Raises:
+        ValueError: If the markers are missing or out of order.
+    """
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    i, j = doc.find(begin), doc.find(end)
+    if i < 0 or j < i:
+        raise ValueError(f"markers {begin} ... {end} not found in order")
+    return doc[: i + len(begin)] + "\n" + text + doc[j:]
+
+
+def update(doc_path: Path, out: Path) -> None:
+    """Rewrite the results and timing tables of a Markdown file from the JSON of `out`."""
+    doc = doc_path.read_text(encoding="utf-8")
+    doc = splice(doc, "results-table", markdown(out))
+    doc = splice(doc, "timings", timings(out))
+    doc_path.write_text(doc, encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m optimizers.reproduce.report DIR [--update DOC.md]`."""
+    import argparse
+
+    p = argparse.ArgumentParser(description="Paper-versus-ours table from reproduce JSON files.")
+    p.add_argument("out", nargs="?", default="reproduce_out", help="directory of the JSON files")
+    p.add_argument("--update", default=None, help="Markdown file whose marked tables to rewrite")
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    if args.update:
+        update(Path(args.update), out)
+    else:
+        print(markdown(out), end="")
+        print()
+        print(timings(out), end="")
+    return 0
+
+
 if __name__ == "__main__":
-    print(markdown(Path(sys.argv[1] if len(sys.argv) > 1 else "reproduce_out")), end="")
+    sys.exit(main())

@@ -233,3 +233,22 @@ def test_report_table_has_one_well_formed_row_per_number(out: Path) -> None:
         "Border bias",
     ):
         assert needle in md, needle
+
+
+def test_report_update_rewrites_only_the_marked_tables(out: Path, tmp_path: Path) -> None:
+    from optimizers.reproduce import report
+
+    doc = tmp_path / "doc.md"
+    doc.write_text(
+        "intro\n<!-- results-table:begin -->\nold\n<!-- results-table:end -->\nmiddle\n"
+        "<!-- timings:begin -->\nold\n<!-- timings:end -->\nend\n"
+    )
+    report.update(doc, out)
+    text = doc.read_text()
+    assert "old" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    assert "| quantity | paper | ours |" in text and "Aspect ratio" in text
+    assert "| table3 |" in text and "| sum |" in text
+    report.update(doc, out)  # idempotent
+    assert doc.read_text() == text
+    with pytest.raises(ValueError, match="markers"):
+        report.splice("no markers", "timings", "x")
