@@ -675,16 +675,33 @@ def anytime_table(
         a feasible evaluation yet)}).
     """
     points = [round(f * cfg.budget_episodes) for f in fractions]
-    table = {}
+    table = {
+        label: [float(v) for v in q[0]]
+        for label, _, q in _curve_percentiles(cfg, runs, points, (50,))
+    }
+    return points, table
+
+
+def _curve_percentiles(
+    cfg: CompareConfig,
+    runs: Sequence[RunSummary],
+    grid: npt.ArrayLike,
+    percentiles: Sequence[float],
+) -> list[tuple[str, list[RunSummary], npt.NDArray[np.float64]]]:
+    """Per entry with runs: (label, its runs, percentiles over its runs of the curves).
+
+    The array has shape (len(percentiles), len(grid)); NaN where fewer runs than
+    the percentile needs had a feasible evaluation yet.
+    """
+    out = []
     for label in cfg.labels:
         mine = [r for r in runs if r.optimizer == label]
         if not mine:
             continue
-        c = convergence_curves(mine, points)
         with np.errstate(invalid="ignore"):
-            med = np.percentile(c, 50, axis=0)
-        table[label] = [float(v) if math.isfinite(v) else math.nan for v in med]
-    return points, table
+            q = np.percentile(convergence_curves(mine, grid), list(percentiles), axis=0)
+        out.append((label, mine, np.where(np.isfinite(q), q, np.nan)))
+    return out
 
 
 def _anytime_markdown(cfg: CompareConfig, runs: Sequence[RunSummary]) -> str:
@@ -752,14 +769,7 @@ def plot_convergence(
     top = max([cfg.budget_episodes, *(int(r.curve_episodes.max(initial=0)) for r in runs)])
     grid = np.linspace(0, top, n_grid)
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for name in cfg.labels:
-        mine = [r for r in runs if r.optimizer == name]
-        if not mine:
-            continue
-        curves = convergence_curves(mine, grid)
-        with np.errstate(invalid="ignore"):
-            q = np.percentile(curves, [25, 50, 75], axis=0)
-        q = np.where(np.isfinite(q), q, np.nan)
+    for name, mine, q in _curve_percentiles(cfg, runs, grid, (25, 50, 75)):
         # Not beyond the optimiser's last recorded evaluation.
         last = max(int(r.curve_episodes.max(initial=0)) for r in mine)
         q[:, grid > last] = np.nan

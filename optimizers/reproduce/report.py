@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from optimizers.reproduce.runner import TARGETS
+
 Row = tuple[str, str, str, str, str, str]
 
 
@@ -199,16 +201,14 @@ def rows(out: Path) -> list[Row]:
     tp = _load(out, "topological")
     if tp:
         for r in tp["readings"]:
-            bf = r.get("representative")
-            extra = ""
-            if bf:
-                extra = (
-                    f"; {r['representative_why']}: "
-                    f"J={tuple(round(v, 3) for v in r['representative_J'])} on {bf['trials']} "
-                    f"trials: FC {_pct(bf['fc'])}, breaking-up {_pct(bf['breakup_rate'])}, "
-                    f"gamma(1) {_g(bf['gamma'][0], bf['gamma_sem'][0])}, gamma > 1/3 at "
-                    f"n = {_ranks(bf['ranks_above_isotropic'])}"
-                )
+            bf = r["representative"]
+            extra = (
+                f"; {r['representative_why']}: "
+                f"J={tuple(round(v, 3) for v in r['representative_J'])} on {bf['trials']} "
+                f"trials: FC {_pct(bf['fc'])}, breaking-up {_pct(bf['breakup_rate'])}, "
+                f"gamma(1) {_g(bf['gamma'][0], bf['gamma_sem'][0])}, gamma > 1/3 at "
+                f"n = {_ranks(bf['ranks_above_isotropic'])}"
+            )
             table.append(
                 (
                     f"Topological reading `{r['reading']}`: feasible J in the survey",
@@ -220,8 +220,7 @@ def rows(out: Path) -> list[Row]:
                     _cmd(tp),
                 )
             )
-        attempts = tp.get("ga_attempts") or [{"reading": "faithful", **tp["ga_faithful"]}]
-        for a in attempts:
+        for a in tp["ga_attempts"]:
             best = a.get("best_search_gamma")
             table.append(
                 (
@@ -312,18 +311,17 @@ def rows(out: Path) -> list[Row]:
                         _cmd(st),
                     )
                 )
-                if "aspect" in s:
-                    a, e = s["aspect"], s["aspect_sem"]
-                    table.append(
-                        (
-                            f"Aspect ratio I1 : I2 : I3 of the {key} flock (final states)",
-                            "starlings: 1 : 2.8 : 5.6",
-                            f"1 : {_g(a[1], e[1])} : {_g(a[2], e[2])}",
-                            str(st["trials"]),
-                            _seed(st, f"structure/{key}"),
-                            _cmd(st),
-                        )
+                a, e = s["aspect"], s["aspect_sem"]
+                table.append(
+                    (
+                        f"Aspect ratio I1 : I2 : I3 of the {key} flock (final states)",
+                        "starlings: 1 : 2.8 : 5.6",
+                        f"1 : {_g(a[1], e[1])} : {_g(a[2], e[2])}",
+                        str(st["trials"]),
+                        _seed(st, f"structure/{key}"),
+                        _cmd(st),
                     )
+                )
     bb = _load(out, "border_bias")
     if bb:
         for h in ("shortest", "longest", "random"):
@@ -366,16 +364,9 @@ def markdown(out: Path) -> str:
     return head + "".join("| " + " | ".join(r) + " |\n" for r in rows(out))
 
 
-#: JSON stems of the targets, in the order `reproduce all` runs them.
-STEMS: tuple[str, ...] = (
-    "table3",
-    "j3_sweep",
-    "ga",
-    "optimal_metric",
-    "topological",
-    "structure",
-    "border_bias",
-)
+#: JSON stems of the targets (each module's FILE: its name with "_" for "-"), in
+#: the order `reproduce all` runs them.
+STEMS: tuple[str, ...] = tuple(name.replace("-", "_") for name in TARGETS)
 
 
 def timings(out: Path) -> str:

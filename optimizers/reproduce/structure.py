@@ -69,15 +69,13 @@ def run(settings: common.Settings) -> dict[str, Any]:
     else:
         # No GA-tuned topological flock: the representative J (topological.py) of the
         # reading whose side trials collided least (ties: the first in READINGS order).
-        found = [r for r in topo["readings"] if r.get("representative")]
-        if found:
-            r = min(found, key=lambda r: r["representative"]["fc"])
-            models["topological"] = (
-                common.model_params("topological", settings, **r["reading_params"]),
-                r["representative_J"],
-                f"survey J (not GA-tuned), reading {r['reading']!r}, "
-                f"FC {100 * r['representative']['fc']:.0f}%",
-            )
+        r = min(topo["readings"], key=lambda r: r["representative"]["fc"])
+        models["topological"] = (
+            common.model_params("topological", settings, **r["reading_params"]),
+            r["representative_J"],
+            f"survey J (not GA-tuned), reading {r['reading']!r}, "
+            f"FC {100 * r['representative']['fc']:.0f}%",
+        )
     payload: dict[str, Any] = {"r": RADII.tolist(), "r_unit": "m", "trials": m, "topological": None}
     for key, (params, J, what) in models.items():
         seeds = common.experiment_seeds(settings.seed, f"structure/{key}", m)
@@ -113,12 +111,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
     payload["note"] = (
         ""
         if tuned is not None
-        else "no GA-tuned topological flock; "
-        + (
-            "topological = " + models["topological"][2]
-            if "topological" in models
-            else "topological omitted"
-        )
+        else "no GA-tuned topological flock; topological = " + models["topological"][2]
     )
     figures: list[str] = []
     keys = [k for k in ("metric", "topological") if payload.get(k)]

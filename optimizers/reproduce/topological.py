@@ -199,12 +199,18 @@ def _tuned_reading(
 
 def _attempt(name: str, ga: dict[str, Any]) -> dict[str, Any]:
     """What one GA run on a reading achieved (JSON-ready)."""
-    keys = ("stop", "evaluations", "episodes", "init_evaluations", "init_feasible")
+    keys = (
+        "stop",
+        "evaluations",
+        "episodes",
+        "init_evaluations",
+        "init_feasible",
+        "best_search_gamma",
+        "best_search_J",
+    )
     return {
         "reading": name,
         **{k: ga.get(k) for k in keys},
-        "best_search_gamma": ga.get("best_search_gamma"),
-        "best_search_J": ga.get("best_search_J"),
         "completed_generations": max(len(ga.get("generations") or []) - 1, 0),
     }
 
@@ -297,7 +303,6 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
             r["representative"]["gamma_sem"],
         )
         for r in readings
-        if r.get("representative")
     ]
     tuned = payload["tuned"]
     if tuned is not None:
@@ -324,7 +329,6 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
     r3_curves = [
         (f"{r['reading']}: FC {100 * r['representative']['fc']:.0f}%", r["representative"])
         for r in readings
-        if r.get("representative")
     ]
     if tuned is not None:
         r3_curves.insert(0, (f"{tuned['reading']}: GA J", tuned))

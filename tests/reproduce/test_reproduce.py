@@ -252,3 +252,13 @@ def test_report_update_rewrites_only_the_marked_tables(out: Path, tmp_path: Path
     assert doc.read_text() == text
     with pytest.raises(ValueError, match="markers"):
         report.splice("no markers", "timings", "x")
+
+
+def test_report_stems_are_the_target_files() -> None:
+    import importlib
+
+    from optimizers.reproduce import report
+    from optimizers.reproduce.runner import TARGETS
+
+    files = tuple(importlib.import_module(m).FILE for m in TARGETS.values())
+    assert report.STEMS == files
