@@ -268,6 +268,34 @@ def _metric_agent(
 # ----------------------------------------------------------------------------------
 
 
+#: speed_rule codes: mean |V_j| over the n with r < R_n (faithful), or over all n_c.
+SPEED_INSIDE_RN = 0
+SPEED_ALL_NC = 1
+#: separation codes: the weight w of X_j(n) - X_i in v_MS: 1, 1/r, 1/r^2.
+SEP_RAW = 0
+SEP_UNIT = 1
+SEP_INVERSE_DISTANCE = 2
+SPEED_RULES = {"inside_Rn": SPEED_INSIDE_RN, "all_nc": SPEED_ALL_NC}
+SEPARATIONS = {"raw": SEP_RAW, "unit": SEP_UNIT, "inverse_distance": SEP_INVERSE_DISTANCE}
+
+
+@njit(inline="always")
+def _separation_weight(r: float, separation: int) -> float:
+    """Weight of X_j(n) - X_i (at distance r > 0 m) in the sum of v_MS; 0 at r = 0.
+
+    SEP_RAW: 1 (eq:VS_topo_mod); SEP_UNIT: 1/r (unit vectors); SEP_INVERSE_DISTANCE:
+    1/r^2 (unit vectors weighted by 1/r). A coincident neighbour (r = 0) has no
+    direction: it adds nothing, as unit(0) = 0.
+    """
+    if separation == SEP_RAW:
+        return 1.0
+    if r <= 0.0:
+        return 0.0
+    if separation == SEP_UNIT:
+        return 1.0 / r
+    return 1.0 / (r * r)
+
+
 @njit(inline="always")
 def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np.ndarray) -> None:
     """dist[:n_c], idx[:n_c] = the n_c smallest row[j], j != i, ascending.
@@ -305,6 +333,8 @@ def _topological_agent(
     n_c: int,
     R0: float,
     nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
     eta: float,
     row: np.ndarray,
     dist: np.ndarray,
@@ -314,6 +344,8 @@ def _topological_agent(
     """Write agent i of flock b at the next frame into S[1 - src] (topological model).
 
     row (N,), dist (n_c,) and idx (n_c,) are scratch; cbrt[n - 1] = n^(1/3).
+    speed_rule: SPEED_INSIDE_RN or SPEED_ALL_NC; separation: SEP_RAW, SEP_UNIT or
+    SEP_INVERSE_DISTANCE (docs/MODEL.md, "Readings").
     Returns agent i's nearest-neighbour distance in m in the input state.
     """
     dst = 1 - src
@@ -332,6 +364,7 @@ def _topological_agent(
     sy = 0.0
     sz = 0.0
     spd = 0.0
+    spd_all = 0.0
     n_in = 0
     ri = abs(r0[b, i])
     for n in range(n_c):
@@ -345,20 +378,29 @@ def _topological_agent(
         ax += S[src, 3, b, j]
         ay += S[src, 4, b, j]
         az += S[src, 5, b, j]
+        spd_all += sp[b, j]
         # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod)
-        if math.sqrt(dist[n]) < ri * cbrt[n]:
-            sx += dx
-            sy += dy
-            sz += dz
+        r = math.sqrt(dist[n])
+        if r < ri * cbrt[n]:
+            if separation == SEP_RAW:
+                sx += dx
+                sy += dy
+                sz += dz
+            else:
+                w = _separation_weight(r, separation)
+                sx += w * dx
+                sy += w * dy
+                sz += w * dz
             spd += sp[b, j]
             n_in += 1
     if nearest_separation and math.sqrt(dist[0]) < R0:
         # Non-faithful option: the metric model's nearest-neighbour separation
-        # added to the topological sum (docs/MODEL.md).
+        # added to the topological sum, with the same weight (docs/MODEL.md).
         j = idx[0]
-        sx += S[src, 0, b, j] - xi
-        sy += S[src, 1, b, j] - yi
-        sz += S[src, 2, b, j] - zi
+        w = _separation_weight(math.sqrt(dist[0]), separation)
+        sx += w * (S[src, 0, b, j] - xi)
+        sy += w * (S[src, 1, b, j] - yi)
+        sz += w * (S[src, 2, b, j] - zi)
     # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VC_topo, with the mean: SPEC section 3)
     utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
     # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
@@ -380,8 +422,12 @@ def _topological_agent(
         S[src, 5, b, i],
         eta,
     )
-    # Speed: mean |V_j(n)| over the neighbours inside R_n; none: keep own speed.
-    s = spd / n_in if n_in > 0 else sp[b, i]
+    # Speed: mean |V_j(n)| over the neighbours inside R_n (or over all n_c with
+    # SPEED_ALL_NC); none: keep own speed.
+    if speed_rule == SPEED_ALL_NC:
+        s = spd_all / n_c
+    else:
+        s = spd / n_in if n_in > 0 else sp[b, i]
     S[dst, 3, b, i] = s * ex
     S[dst, 4, b, i] = s * ey
     S[dst, 5, b, i] = s * ez
@@ -396,7 +442,128 @@ def _topological_agent(
 # ----------------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def _frame(
+    model: int,
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    com: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    R: float,
+    R0: float,
+    eta: float,
+    n_c: int,
+    nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
+    nn: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+    t: int,
+    cbrt: np.ndarray,
+) -> None:
+    """Write agents lo..hi-1 of flock b at the next frame into S[1 - src].
+
+    nn[b, i] receives agent i's nearest-neighbour distance in m in the input state.
+    Every driver calls this one compiled function for every agent update, so that
+    all drivers run the same machine code and agree bit for bit. The model test is
+    outside the agent loops so that each loop holds one model. The scratch arrays
+    are passed whole with the thread's slot t (a slice taken inside a prange has
+    another array type, so it would compile another, not bit-identical, version).
+    """
+    if model == 0:
+        _frame_metric(S, src, sp, J, b, lo, hi, R, R0, eta, nn, rows, t)
+    else:
+        _frame_topological(
+            S, src, sp, com, J, r0, b, lo, hi, n_c, R0, nearest_separation, speed_rule,
+            separation, eta, nn, rows, dists, idxs, t, cbrt,
+        )  # fmt: skip
+
+
 @njit(cache=True, fastmath=_FAST)
+def _frame_metric(
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    J: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    R: float,
+    R0: float,
+    eta: float,
+    nn: np.ndarray,
+    rows: np.ndarray,
+    t: int,
+) -> None:
+    """`_frame` of the metric model. Reassociated sums: the loops over j vectorise."""
+    row = rows[t]
+    for i in range(lo, hi):
+        nn[b, i] = _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
+
+
+@njit(cache=True)
+def _frame_topological(
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    com: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    n_c: int,
+    R0: float,
+    nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
+    eta: float,
+    nn: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+    t: int,
+    cbrt: np.ndarray,
+) -> None:
+    """`_frame` of the topological model, in strict IEEE order.
+
+    Its sums over the n_c neighbours are short; reassociating them would let the
+    optimiser change results from one calling context to another.
+    """
+    row = rows[t]
+    dist = dists[t]
+    idx = idxs[t]
+    for i in range(lo, hi):
+        nn[b, i] = _topological_agent(
+            S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, speed_rule,
+            separation, eta, row, dist, idx, cbrt,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _stats(S: np.ndarray, src: int, b: int, sp: np.ndarray, com: np.ndarray) -> None:
+    """Speeds and centre of mass of flock b (`_flock_stats`), compiled once for all drivers."""
+    _flock_stats(S, src, b, sp, com)
+
+
+@njit(cache=True)
+def _final_nn(
+    S: np.ndarray, src: int, b: int, lo: int, hi: int, nn: np.ndarray, rows: np.ndarray, t: int
+) -> None:
+    """nn[b, i] = nearest-neighbour distance in m of agent i in S[src], i = lo..hi-1."""
+    row = rows[t]
+    for i in range(lo, hi):
+        nn[b, i] = _nearest(S, src, b, i, row)
+
+
+@njit(cache=True)
 def _advance_flock(
     model: int,
     S: np.ndarray,
@@ -408,42 +575,35 @@ def _advance_flock(
     eta: float,
     n_c: int,
     nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
     sp: np.ndarray,
     com: np.ndarray,
-    row: np.ndarray,
-    dist: np.ndarray,
-    idx: np.ndarray,
+    nn: np.ndarray,
+    rows: np.ndarray,
+    dists: np.ndarray,
+    idxs: np.ndarray,
+    t: int,
     cbrt: np.ndarray,
 ) -> None:
-    """Run all n_frames frames of flock b serially."""
+    """Run all n_frames frames of flock b serially, with the scratch slot t."""
     N = S.shape[3]
     for f in range(n_frames):
         src = f % 2
-        _flock_stats(S, src, b, sp, com)
-        dmin = np.inf
-        # The model test is outside the agent loop so that each loop holds one model.
-        if model == 0:
-            for i in range(N):
-                dmin = min(dmin, _metric_agent(S, src, sp, J, b, i, R, R0, eta, row))
-        else:
-            for i in range(N):
-                d = _topological_agent(
-                    S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta,
-                    row, dist, idx, cbrt,
-                )  # fmt: skip
-                dmin = min(dmin, d)
-        if f > 0:  # dmin describes the input state, i.e. the state after frame f - 1
-            min_nn[b, f - 1] = dmin
+        _stats(S, src, b, sp, com)
+        _frame(
+            model, S, src, sp, com, J, r0, b, 0, N, R, R0, eta, n_c, nearest_separation,
+            speed_rule, separation, nn, rows, dists, idxs, t, cbrt,
+        )  # fmt: skip
+        if f > 0:  # nn describes the input state, i.e. the state after frame f - 1
+            min_nn[b, f - 1] = nn[b].min()
         radius[b, f] = _radius(S, 1 - src, b)
     if n_frames > 0:
-        last = n_frames % 2
-        dmin = np.inf
-        for i in range(N):
-            dmin = min(dmin, _nearest(S, last, b, i, row))
-        min_nn[b, n_frames - 1] = dmin
+        _final_nn(S, n_frames % 2, b, 0, N, nn, rows, t)
+        min_nn[b, n_frames - 1] = nn[b].min()
 
 
 @njit(parallel=True, cache=True)
@@ -457,11 +617,14 @@ def _run_by_flock(
     eta: float,
     n_c: int,
     nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
     sp: np.ndarray,
     com: np.ndarray,
+    nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
@@ -471,8 +634,8 @@ def _run_by_flock(
     for b in prange(S.shape[2]):
         t = numba.get_thread_id()
         _advance_flock(
-            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
-            min_nn, radius, sp, com, rows[t], dists[t], idxs[t], cbrt,
+            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
+            n_frames, min_nn, radius, sp, com, nn, rows, dists, idxs, t, cbrt,
         )  # fmt: skip
 
 
@@ -487,11 +650,14 @@ def _run_serial(
     eta: float,
     n_c: int,
     nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
     sp: np.ndarray,
     com: np.ndarray,
+    nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
@@ -500,12 +666,16 @@ def _run_serial(
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
         _advance_flock(
-            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, n_frames,
-            min_nn, radius, sp, com, rows[0], dists[0], idxs[0], cbrt,
+            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
+            n_frames, min_nn, radius, sp, com, nn, rows, dists, idxs, 0, cbrt,
         )  # fmt: skip
 
 
-@njit(parallel=True, cache=True, fastmath=_FAST)
+#: Agents per work item of the "agents" driver.
+AGENT_CHUNK = 32
+
+
+@njit(parallel=True, cache=True)
 def _run_by_agent(
     model: int,
     S: np.ndarray,
@@ -516,49 +686,47 @@ def _run_by_agent(
     eta: float,
     n_c: int,
     nearest_separation: bool,
+    speed_rule: int,
+    separation: int,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
     sp: np.ndarray,
     com: np.ndarray,
+    nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
     idxs: np.ndarray,
     cbrt: np.ndarray,
 ) -> None:
-    """Driver "agents": every frame is split over all B x N agents."""
+    """Driver "agents": every frame is split over chunks of AGENT_CHUNK agents."""
     B = S.shape[2]
     N = S.shape[3]
-    nn = np.empty((B, N))
+    per = (N + AGENT_CHUNK - 1) // AGENT_CHUNK
     for f in range(n_frames):
         src = f % 2
         for b in range(B):
-            _flock_stats(S, src, b, sp, com)
-        if model == 0:
-            for k in prange(B * N):
-                b = k // N
-                i = k - b * N
-                row = rows[numba.get_thread_id()]
-                nn[b, i] = _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
-        else:
-            for k in prange(B * N):
-                b = k // N
-                i = k - b * N
-                t = numba.get_thread_id()
-                nn[b, i] = _topological_agent(
-                    S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, eta,
-                    rows[t], dists[t], idxs[t], cbrt,
-                )  # fmt: skip
+            _stats(S, src, b, sp, com)
+        for k in prange(B * per):
+            b = k // per
+            lo = (k - b * per) * AGENT_CHUNK
+            hi = min(lo + AGENT_CHUNK, N)
+            t = numba.get_thread_id()
+            _frame(
+                model, S, src, sp, com, J, r0, b, lo, hi, R, R0, eta, n_c, nearest_separation,
+                speed_rule, separation, nn, rows, dists, idxs, t, cbrt,
+            )  # fmt: skip
         for b in range(B):
             if f > 0:
                 min_nn[b, f - 1] = nn[b].min()
             radius[b, f] = _radius(S, 1 - src, b)
     if n_frames > 0:
         last = n_frames % 2
-        for k in prange(B * N):
-            b = k // N
-            i = k - b * N
-            nn[b, i] = _nearest(S, last, b, i, rows[numba.get_thread_id()])
+        for k in prange(B * per):
+            b = k // per
+            lo = (k - b * per) * AGENT_CHUNK
+            hi = min(lo + AGENT_CHUNK, N)
+            _final_nn(S, last, b, lo, hi, nn, rows, numba.get_thread_id())
         for b in range(B):
             min_nn[b, n_frames - 1] = nn[b].min()
 
@@ -604,6 +772,8 @@ def run(
     nearest_separation: bool,
     n_frames: int,
     driver: str = "auto",
+    speed_rule: int = SPEED_INSIDE_RN,
+    separation: int = SEP_RAW,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance model 0 (metric) or 1 (topological) by n_frames frames.
 
@@ -622,8 +792,10 @@ def run(
     slots = int(numba.config.NUMBA_NUM_THREADS)
     k = max(n_c, 1)
     args = (
-        model, S, J, r0, R, R0, eta, n_c, nearest_separation, n_frames, min_nn, radius,
-        np.empty((B, N)), np.empty((B, 3)), np.empty((slots, N)), np.empty((slots, k)),
+        model, S, J, r0, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
+        n_frames, min_nn, radius,
+        np.empty((B, N)), np.empty((B, 3)), np.empty((B, N)), np.empty((slots, N)),
+        np.empty((slots, k)),
         np.zeros((slots, k), dtype=np.int64), _cube_roots(k),
     )  # fmt: skip
     if driver == "flocks":

@@ -66,12 +66,16 @@ def _uniform_ball(n: int, radius: float, rng: np.random.Generator) -> Array:
 
 
 def _positions(params: FlockParams, rng: np.random.Generator) -> Array:
-    """(N, 3) positions uniform in the ball of volume N/rho, no pair closer than WS.
+    """(N, 3) positions uniform in the ball of volume N/rho.
 
-    Sequential rejection sampling: candidate points are drawn in blocks and each
+    initial_spacing "hard-core" (SPEC section 4): no pair closer than WS, by
+    sequential rejection sampling: candidate points are drawn in blocks and each
     is accepted when it is at least WS from every accepted point.
+    "uniform": N independent uniform points, one block of N draws, no hard core.
     """
     n, radius, ws = params.n_agents, params.ball_radius, params.wing_span
+    if params.initial_spacing == "uniform":
+        return _uniform_ball(n, radius, rng)
     accepted = np.empty((n, 3))
     count = 0
     tries = 0
@@ -123,7 +127,9 @@ def initial_state(
 
     Flock b is drawn entirely before flock b + 1, so one flock drawn from a
     generator equals flock 0 of a batch drawn from the same generator state.
-    Per flock the draws are, in this order: the positions; a heading uniform on
+    Per flock the draws are, in this order: the positions (rejection sampling
+    with params.initial_spacing "hard-core", N plain uniform points with
+    "uniform"); a heading uniform on
     the sphere (always drawn, so fixing `heading` leaves everything else
     unchanged); the speeds; the heading noise (if `params.heading_noise` > 0);
     r0 (topological model only).
@@ -257,10 +263,15 @@ def simulate(
             raise ValueError(f"n_c={n_c} needs at least n_c + 1 agents, got N={N}")
     else:
         raise TypeError(f"params must be MetricParams or TopologicalParams, got {type(params)}")
-    nearest = bool(getattr(params, "nearest_separation", False))
+    nearest, speed_rule, separation = False, _kernels.SPEED_INSIDE_RN, _kernels.SEP_RAW
+    if isinstance(params, TopologicalParams):
+        nearest = bool(params.nearest_separation)
+        speed_rule = _kernels.SPEED_RULES[str(params.speed_rule)]
+        separation = _kernels.SEPARATIONS[str(params.separation)]
     Xo, Vo, min_nn, radius = _kernels.run(
-        model, Xa, Va, Ja, r, R, params.R0, params.eta, n_c, nearest, int(n_frames), driver
-    )
+        model, Xa, Va, Ja, r, R, params.R0, params.eta, n_c, nearest, int(n_frames), driver,
+        speed_rule=speed_rule, separation=separation,
+    )  # fmt: skip
     return FrameRun(Xo, Vo, min_nn, radius)
 
 

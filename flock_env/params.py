@@ -11,9 +11,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 P = TypeVar("P", bound="FlockParams")
+
+#: Allowed values of the string switches (the first one is the default where no
+#: reading sets it). See docs/MODEL.md, "Readings".
+CHOICES: dict[str, tuple[str, ...]] = {
+    "initial_spacing": ("hard-core", "uniform"),
+    "event_check": ("every-frame", "samples"),
+    "speed_rule": ("inside_Rn", "all_nc"),
+    "separation": ("raw", "unit", "inverse_distance"),
+}
 
 
 @dataclass(frozen=True)
@@ -41,6 +50,14 @@ class FlockParams:
             observation starts; nothing is measured or counted during them.
         sample_every: Frames between two gamma samples (20 frames = 0.1 s).
         n_samples: T, gamma samples in one observation (80 samples = 8 s).
+        initial_spacing: "hard-core" (SPEC section 4: no pair of the initial
+            positions closer than WS) or "uniform" (plain uniform in the ball; some
+            pair may start closer than BL). None takes the reading's value.
+        event_check: "every-frame" (collisions and breaking-up checked at every
+            frame, SPEC section 5) or "samples" (checked only at the gamma sample
+            times, the end of each interval of `sample_every` frames; implemented
+            in `flock_env.observation.advance_interval`). None takes the reading's
+            value.
     """
 
     n_agents: int = 100
@@ -57,12 +74,41 @@ class FlockParams:
     warmup_frames: int = 0
     sample_every: int = 20
     n_samples: int = 80
+    initial_spacing: str | None = None
+    event_check: str | None = None
 
     #: Number of interaction weights J of this model.
     n_weights: int = dataclasses.field(default=3, init=False, repr=False)
 
+    #: Named readings of the paper: reading -> the values it gives the fields it
+    #: controls. A field the caller sets (not None) wins over the reading.
+    READINGS: ClassVar[dict[str, dict[str, Any]]] = {}
+    #: Values of the controllable fields that no reading sets.
+    _UNSET_DEFAULTS: ClassVar[dict[str, Any]] = {
+        "initial_spacing": "hard-core",
+        "event_check": "every-frame",
+    }
+
+    def _apply_reading(self) -> None:
+        """Fill the fields left None from the reading's preset, then the defaults."""
+        reading = getattr(self, "reading", None)
+        preset: dict[str, Any] = {}
+        if self.READINGS:
+            if not isinstance(reading, str) or reading not in self.READINGS:
+                raise ValueError(f"reading must be one of {tuple(self.READINGS)}, got {reading!r}")
+            preset = self.READINGS[reading]
+        for name, default in self._UNSET_DEFAULTS.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, preset.get(name, default))
+        for name, allowed in CHOICES.items():
+            if hasattr(self, name):
+                value = getattr(self, name)
+                if not isinstance(value, str) or value not in allowed:
+                    raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+
     def __post_init__(self) -> None:
-        """Check every value and name the one that is wrong."""
+        """Resolve the reading, check every value and name the one that is wrong."""
+        self._apply_reading()
         if not isinstance(self.n_agents, int | _np_int()) or self.n_agents < 2:
             raise ValueError(f"n_agents must be an integer >= 2, got {self.n_agents!r}")
         positive = ("body_length", "wing_span", "R0", "speed", "density", "frame_rate")
@@ -115,6 +161,12 @@ class FlockParams:
     def replace(self: P, **changes: Any) -> P:
         """Return a copy with `changes` applied; an unknown name raises TypeError.
 
+        A new `reading` re-applies its preset to every field it controls that is
+        not given in the same call (`p.replace(reading="collision-free")` is
+        `TopologicalParams(reading="collision-free")` with p's other fields).
+        Use this method, not `dataclasses.replace`, which cannot tell the fields
+        a reading set from those set by hand.
+
         Args:
             **changes: Field names and new values.
 
@@ -127,6 +179,9 @@ class FlockParams:
             raise TypeError(
                 f"unknown parameter(s) {unknown} for {type(self).__name__}; known: {sorted(names)}"
             )
+        if "reading" in changes:
+            controlled = set().union(*(p.keys() for p in self.READINGS.values()))
+            changes = {**{name: None for name in controlled - set(changes)}, **changes}
         return dataclasses.replace(self, **changes)
 
 
@@ -134,6 +189,12 @@ def _np_int() -> type:
     import numpy as np
 
     return np.integer
+
+
+def _np_bool() -> type:
+    import numpy as np
+
+    return np.bool_
 
 
 @dataclass(frozen=True)
@@ -145,9 +206,18 @@ class MetricParams(FlockParams):
 
     Attributes:
         R_over_R0: The interaction radius R in units of R0 (the paper: R = 3 R0).
+        reading: "spec" (default: SPEC's hard-core start, events at every frame)
+            or "paper" (initial_spacing="uniform", event_check="samples": the
+            paper's own procedure as issue 17 reads it; docs/MODEL.md).
     """
 
     R_over_R0: float = 3.0
+    reading: str = "spec"
+
+    READINGS: ClassVar[dict[str, dict[str, Any]]] = {
+        "spec": {"initial_spacing": "hard-core", "event_check": "every-frame"},
+        "paper": {"initial_spacing": "uniform", "event_check": "samples"},
+    }
 
     def __post_init__(self) -> None:
         """Check the values."""
@@ -172,19 +242,44 @@ class TopologicalParams(FlockParams):
     Attributes:
         n_c: Number of topological neighbours.
         r0_std: Standard deviation in m of the per-agent r0 (the paper's "unit
-            variance": 1.0).
+            variance": 1.0). None takes the reading's value.
         nearest_separation: If True, add the metric model's separation from the
             nearest neighbour (acting inside R0) to the topological sum before
-            normalising. A documented non-faithful option (SPEC section 3,
-            "Known difficulty"); False is the paper.
+            normalising, weighted as the `separation` rule weights its terms. A
+            documented non-faithful option (SPEC section 3, "Known difficulty");
+            False is the paper.
+        speed_rule: "inside_Rn" (faithful: mean |V_j(n)| over the n <= n_c with
+            r < R_n, own speed where none) or "all_nc" (mean over all n_c nearest).
+            None takes the reading's value.
+        separation: The sum inside v_MS = -unit(sum_{n <= n_c, r < R_n} w):
+            "raw" (faithful, w = X_j(n) - X_i), "unit" (w = unit(X_j(n) - X_i))
+            or "inverse_distance" (w = (X_j(n) - X_i) / r^2). None takes the
+            reading's value.
+        reading: "faithful" (default: inside_Rn, raw, r0_std 1) or
+            "collision-free" (all_nc, inverse_distance, r0_std 0; SPEC section 3).
+            A field set explicitly wins over the reading.
     """
 
     R0: float = 0.73
     speed: float = 11.10
     density: float = 0.54
     n_c: int = 6
-    r0_std: float = 1.0
+    r0_std: float | None = None
     nearest_separation: bool = False
+    speed_rule: str | None = None
+    separation: str | None = None
+    reading: str = "faithful"
+
+    READINGS: ClassVar[dict[str, dict[str, Any]]] = {
+        "faithful": {"speed_rule": "inside_Rn", "separation": "raw", "r0_std": 1.0},
+        "collision-free": {"speed_rule": "all_nc", "separation": "inverse_distance", "r0_std": 0.0},
+    }
+    _UNSET_DEFAULTS: ClassVar[dict[str, Any]] = {
+        **FlockParams._UNSET_DEFAULTS,
+        "speed_rule": "inside_Rn",
+        "separation": "raw",
+        "r0_std": 1.0,
+    }
 
     n_weights: int = dataclasses.field(default=4, init=False, repr=False)
 
@@ -193,5 +288,10 @@ class TopologicalParams(FlockParams):
         super().__post_init__()
         if not isinstance(self.n_c, int | _np_int()) or not 1 <= self.n_c < self.n_agents:
             raise ValueError(f"n_c must be an integer in [1, n_agents), got {self.n_c!r}")
-        if not (math.isfinite(self.r0_std) and self.r0_std >= 0):
+        if not isinstance(self.nearest_separation, bool | _np_bool()):
+            raise ValueError(
+                f"nearest_separation must be True or False, got {self.nearest_separation!r}"
+            )
+        value = self.r0_std
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
             raise ValueError(f"r0_std must be a finite number >= 0, got {self.r0_std!r}")

@@ -22,7 +22,14 @@ Readings fixed here (SPEC, and the lead's brief where SPEC is silent):
       nearest neighbour, where r_i,j(1) < R0, is added (a second time, on top of its
       n = 1 term when r_i,j(1) < R_1) to the sum inside the unit() of v_MS, i.e.
       v_MS = -unit(sum_n [r_i,j(n) < R_n] (X_j(n) - X_i) + [r_i,j(1) < R0] (X_j(1) - X_i)).
-      The speed rule is unchanged by this option.
+      The speed rule is unchanged by this option. With a weighted separation the
+      added term carries the same weight as the n = 1 term.
+    * `TopologicalParams.separation` (SPEC section 3, collision-free reading): the
+      term of neighbour n inside R_n is (X_j(n) - X_i) times 1 ("raw", the paper),
+      1/r ("unit": unit vectors) or 1/r^2 ("inverse_distance": unit vectors weighted
+      by 1/r). A neighbour at r = 0 has no direction and adds 0 (unit(0) = 0).
+    * `TopologicalParams.speed_rule`: "inside_Rn" (the paper's formula, own speed
+      where no neighbour is inside) or "all_nc" (mean |V_j| over all of T_i).
 """
 
 from __future__ import annotations
@@ -152,7 +159,8 @@ def reference_topological_step(
         J: Weights (J1 topological cohesion, J2 topological alignment, J3 modified
             separation, J4 global cohesion), (B, 4) or (B, N, 4).
         r0: Per-agent separation base radius in m, (B, N); R_n = |r0| n^(1/3).
-        params: Model parameters; uses n_c, eta, and R0 with nearest_separation.
+        params: Model parameters; uses n_c, eta, speed_rule, separation, and R0 with
+            nearest_separation.
 
     Returns:
         (X_new, V_new), each (B, N, 3): X in m, V in m per frame.
@@ -184,10 +192,18 @@ def reference_topological_step(
     # eq:VS_topo_mod: R_n = |r0_i| n^(1/3); strict r < R_n.
     R_n = np.abs(r0)[..., None] * np.arange(1, n_c + 1, dtype=np.float64) ** (1.0 / 3.0)
     inside = r_n < R_n  # (B, N, n_c)
-    push = np.einsum("bin,bink->bik", inside.astype(np.float64), d_n)
+    # Weight of each displacement X_j(n) - X_i in the separation sum.
+    safe_r = np.where(r_n > 0.0, r_n, 1.0)
+    weight = {
+        "raw": np.ones_like(r_n),
+        "unit": np.where(r_n > 0.0, 1.0 / safe_r, 0.0),
+        "inverse_distance": np.where(r_n > 0.0, 1.0 / safe_r**2, 0.0),
+    }[params.separation]
+    push = np.einsum("bin,bink->bik", inside * weight, d_n)
     if params.nearest_separation:
         # The metric model's nearest-neighbour term, inside R0, joins the same sum.
-        push = push + np.where((r_n[..., 0] < params.R0)[..., None], d_n[:, :, 0, :], 0.0)
+        near = (r_n[..., 0] < params.R0) * weight[..., 0]
+        push = push + near[..., None] * d_n[:, :, 0, :]
     v_ms = -unit(push)
     # eq:VGC_topo with the mean: towards the flock's centre of mass.
     v_gc = unit(X.mean(axis=1, keepdims=True) - X)
@@ -196,8 +212,10 @@ def reference_topological_step(
     e = _heading(b, V, params.eta)
 
     # Speed: mean |V_j(n)| over the n with r_i,j(n) < R_n; none -> the agent keeps its own.
-    n_inside = inside.sum(axis=-1)  # (B, N)
-    speed_sum = np.einsum("bin,bin->bi", inside.astype(np.float64), np.linalg.norm(V_n, axis=-1))
+    # With speed_rule "all_nc": the mean over all n_c neighbours.
+    counted = inside if params.speed_rule == "inside_Rn" else np.ones_like(inside)
+    n_inside = counted.sum(axis=-1)  # (B, N)
+    speed_sum = np.einsum("bin,bin->bi", counted.astype(np.float64), np.linalg.norm(V_n, axis=-1))
     own = np.linalg.norm(V, axis=-1)
     speed = np.where(n_inside > 0, speed_sum / np.maximum(n_inside, 1), own)[..., None]
     V_new = speed * e

@@ -131,13 +131,23 @@ def _loop_topo(X, V, J, r0, p):  # one flock; a literal reading of SPEC 3.
         T = others[: p.n_c]
         v_tc = unit(np.mean([X[j] for _, j in T], axis=0) - X[i])
         v_ta = unit(np.sum([V[j] for _, j in T], axis=0))
+
+        def term(r: float, j: int, i: int = i) -> FloatArray:  # the weighted term
+            if p.separation == "raw":
+                return X[j] - X[i]
+            if r == 0.0:
+                return np.zeros(3)
+            return (X[j] - X[i]) / (r if p.separation == "unit" else r * r)
+
         push, speeds = np.zeros(3), []
         for n, (r, j) in enumerate(T, start=1):
             if r < abs(r0[i]) * n ** (1.0 / 3.0):
-                push += X[j] - X[i]
+                push += term(r, j)
                 speeds.append(np.linalg.norm(V[j]))
+        if p.speed_rule == "all_nc":
+            speeds = [np.linalg.norm(V[j]) for _, j in T]
         if p.nearest_separation and T[0][0] < p.R0:
-            push += X[T[0][1]] - X[i]
+            push += term(*T[0])
         v_ms = -unit(push)
         v_gc = unit(X.mean(axis=0) - X[i])
         b = J[i, 0] * v_tc + J[i, 1] * v_ta + J[i, 2] * v_ms + J[i, 3] * v_gc
@@ -146,6 +156,72 @@ def _loop_topo(X, V, J, r0, p):  # one flock; a literal reading of SPEC 3.
         Vn[i] = speed * e
         Xn[i] = X[i] + Vn[i]
     return Xn, Vn
+
+
+#: Every combination of the topological switches (SPEC section 3, docs/MODEL.md).
+SWITCHES = [
+    {"speed_rule": s, "separation": w, "nearest_separation": n}
+    for s in ("inside_Rn", "all_nc")
+    for w in ("raw", "unit", "inverse_distance")
+    for n in (False, True)
+]
+SWITCH_IDS = [
+    f"{d['speed_rule']}-{d['separation']}-{'near' if d['nearest_separation'] else 'plain'}"
+    for d in SWITCHES
+]
+
+
+@pytest.mark.parametrize("switches", SWITCHES, ids=SWITCH_IDS)
+def test_reference_switches_match_literal_loop(switches: dict[str, object]) -> None:
+    """The reference's speed and separation switches agree with a per-agent loop."""
+    rng = np.random.default_rng(zlib.crc32(repr(switches).encode()))
+    p = TopologicalParams(n_agents=14, r0_std=0.4, **switches)
+    X, V, r0 = _hand_made_state(p, 2, rng)
+    X[0, 3] = X[0, 2]  # a coincident pair: no direction, no separation term
+    J = _weights(rng, p, 2, per_agent=True)
+    Xr, Vr = reference_topological_step(X, V, J, r0, p)
+    for b in range(2):
+        Xl, Vl = _loop_topo(X[b], V[b], J[b], r0[b], p)
+        _assert_close(Xr[b], Xl, "X", atol=1e-13)
+        _assert_close(Vr[b], Vl, "V", atol=1e-13)
+
+
+@pytest.mark.parametrize("switches", SWITCHES, ids=SWITCH_IDS)
+@pytest.mark.parametrize("r0_std", [1.0, 0.0])
+def test_topological_switches_match_reference(switches: dict[str, object], r0_std: float) -> None:
+    """Every switch combination: several frames of the kernel agree with the reference."""
+    seed = zlib.crc32(f"{switches}-{r0_std}".encode())
+    rng = np.random.default_rng(seed)
+    N = int(rng.integers(40, 101))
+    p = TopologicalParams(n_agents=N, r0_std=r0_std, **switches)
+    B = 3
+    if seed % 2:
+        X, V, r0 = _initial(p, B, rng)
+    else:
+        X, V, r0 = _hand_made_state(p, B, rng)
+    X[1, 5] = X[1, 4]  # coincident agents
+    _check_interactions_are_exercised(X, r0, p)
+    J = _weights(rng, p, B, per_agent=bool(seed % 3))
+    for frame in range(4):
+        X_pkg, V_pkg = _step(X, V, J, r0, p)
+        X_ref, V_ref = _ref_step(X, V, J, r0, p)
+        assert np.isfinite(X_pkg).all() and np.isfinite(V_pkg).all()
+        _assert_close(V_pkg, V_ref, f"V after frame {frame}")
+        _assert_close(X_pkg, X_ref, f"X after frame {frame}")
+        X, V = X_pkg, V_pkg
+
+
+def test_collision_free_reading_reaches_the_kernel() -> None:
+    """reading="collision-free" gives the kernel all_nc + inverse_distance (not faithful)."""
+    rng = np.random.default_rng(17)
+    p = TopologicalParams(n_agents=60, reading="collision-free", r0_std=0.5)
+    X, V, r0 = _hand_made_state(p, 2, rng)
+    J = _weights(rng, p, 2, per_agent=False)
+    _, V_pkg = _step(X, V, J, r0, p)
+    _, V_ref = _ref_step(X, V, J, r0, p)
+    _assert_close(V_pkg, V_ref, "collision-free V")
+    _, V_faithful = _ref_step(X, V, J, r0, p.replace(reading="faithful", r0_std=0.5))
+    assert np.abs(V_faithful - V_pkg).max() > 1e-6
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -324,6 +400,58 @@ def test_initial_state_properties(model: str) -> None:
         assert r0 is not None and r0.shape == (B, N) and r0.dtype == np.float64
         assert r0.mean() == pytest.approx(p.R0, abs=0.1)
         assert r0.std() == pytest.approx(p.r0_std, rel=0.1)
+
+
+@pytest.mark.parametrize("model", ["metric", "topological"])
+def test_initial_spacing_uniform_has_close_pairs(model: str) -> None:
+    """initial_spacing="uniform": plain uniform in the ball, so close pairs occur.
+
+    At N = 100 the expected number of pairs closer than WS is about
+    4950 x (4/3) pi WS^3 / (N / rho): 1.7 (metric), 7.2 (topological), so most
+    flocks have one; with the hard core none has.
+    """
+    B = 40
+    uniform = _params(model, initial_spacing="uniform")
+    hard = _params(model)
+    Xu, Vu, _ = _initial(uniform, B, np.random.default_rng(12))
+    Xh, _, _ = _initial(hard, B, np.random.default_rng(12))
+    close = _min_nn(Xu) < uniform.wing_span
+    assert 0.5 < close.mean() <= 1.0
+    assert (_min_nn(Xh) >= hard.wing_span).all()
+    # Still uniform in the ball of volume N / rho, and the speeds as before.
+    dist = np.linalg.norm(Xu, axis=-1)
+    assert dist.max() <= uniform.ball_radius * (1 + 1e-12)
+    assert np.mean((dist / uniform.ball_radius) ** 3) == pytest.approx(0.5, abs=0.05)
+    speeds = np.linalg.norm(Vu, axis=-1)
+    assert speeds.mean() == pytest.approx(uniform.speed / uniform.frame_rate, rel=0.03)
+
+
+def test_initial_spacing_uniform_share_below_body_length() -> None:
+    """Metric, N = 100: about 1 - exp(-4950 (4/3) pi BL^3 rho / N) = 19% of flocks
+    start with a pair closer than BL (a little less, for the border)."""
+    p = MetricParams(initial_spacing="uniform")
+    X, _ = dynamics.initial_state(p, 300, np.random.default_rng(5))
+    share = (_min_nn(X) < p.body_length).mean()
+    expected = 1 - np.exp(-4950 * 4 / 3 * np.pi * p.body_length**3 * p.density / p.n_agents)
+    assert 0.5 * expected < share < expected + 0.06
+
+
+@pytest.mark.parametrize("spacing", ["hard-core", "uniform"])
+def test_initial_spacing_keeps_the_draw_order(spacing: str) -> None:
+    """Flock 0 of a batch equals a flock drawn alone, for both spacings; the paper
+    reading's preset reaches initial_state."""
+    p = MetricParams(n_agents=50, initial_spacing=spacing)
+    a = dynamics.initial_state(p, 3, np.random.default_rng(8))
+    rng = np.random.default_rng(8)
+    one = dynamics.initial_state(p, 1, rng)
+    two = dynamics.initial_state(p, 1, rng)
+    for x, y, z in zip(a, one, two, strict=True):
+        assert np.array_equal(x[:1], y) and np.array_equal(x[1:2], z)
+    paper = MetricParams(n_agents=50, reading="paper")
+    b = dynamics.initial_state(paper, 3, np.random.default_rng(8))
+    c = dynamics.initial_state(p.replace(initial_spacing="uniform"), 3, np.random.default_rng(8))
+    for x, y in zip(b, c, strict=True):
+        assert np.array_equal(x, y)
 
 
 def _ball_centre(X: FloatArray) -> FloatArray:

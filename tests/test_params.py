@@ -58,3 +58,79 @@ def test_frozen_and_replace() -> None:
 def test_bad_values_name_the_field(cls: type, kwargs: dict[str, float], name: str) -> None:
     with pytest.raises(ValueError, match=name):
         cls(**kwargs)
+
+
+# ------------------------------------------------------------------ readings (presets)
+
+
+def test_reading_defaults() -> None:
+    m, t = MetricParams(), TopologicalParams()
+    assert (m.reading, m.initial_spacing, m.event_check) == ("spec", "hard-core", "every-frame")
+    assert (t.reading, t.speed_rule, t.separation, t.r0_std) == (
+        "faithful",
+        "inside_Rn",
+        "raw",
+        1.0,
+    )
+    assert (t.initial_spacing, t.event_check) == ("hard-core", "every-frame")
+
+
+def test_presets_set_the_fields_they_control() -> None:
+    m = MetricParams(reading="paper")
+    assert (m.initial_spacing, m.event_check) == ("uniform", "samples")
+    t = TopologicalParams(reading="collision-free")
+    assert (t.speed_rule, t.separation, t.r0_std) == ("all_nc", "inverse_distance", 0.0)
+    # A reading of one model controls nothing of the other's.
+    assert (t.initial_spacing, t.event_check) == ("hard-core", "every-frame")
+
+
+def test_explicit_field_wins_over_the_preset() -> None:
+    t = TopologicalParams(reading="collision-free", r0_std=0.2)
+    assert (t.r0_std, t.speed_rule, t.separation) == (0.2, "all_nc", "inverse_distance")
+    m = MetricParams(reading="paper", event_check="every-frame")
+    assert (m.initial_spacing, m.event_check) == ("uniform", "every-frame")
+    f = TopologicalParams(separation="unit")
+    assert (f.reading, f.separation, f.speed_rule) == ("faithful", "unit", "inside_Rn")
+
+
+def test_replace_reading_reapplies_the_preset() -> None:
+    t = TopologicalParams(reading="collision-free", r0_std=0.2, n_c=5)
+    back = t.replace(reading="faithful")
+    assert back == TopologicalParams(n_c=5)
+    # Fields given in the same call win.
+    again = back.replace(reading="collision-free", r0_std=0.3)
+    assert (again.r0_std, again.speed_rule, again.separation) == (0.3, "all_nc", "inverse_distance")
+    # Other changes keep the resolved fields, explicit or not.
+    assert t.replace(n_c=4).r0_std == 0.2
+    m = MetricParams(reading="paper").replace(reading="spec")
+    assert m == MetricParams()
+    assert MetricParams().replace(reading="paper") == MetricParams(reading="paper")
+    # None for a controlled field means "the reading's value".
+    assert TopologicalParams(reading="collision-free").replace(r0_std=None).r0_std == 0.0
+
+
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "name", "allowed"),
+    [
+        (MetricParams, {"reading": "faithful"}, "reading", "spec"),
+        (TopologicalParams, {"reading": "paper"}, "reading", "collision-free"),
+        (MetricParams, {"initial_spacing": "lattice"}, "initial_spacing", "hard-core"),
+        (TopologicalParams, {"event_check": "never"}, "event_check", "samples"),
+        (TopologicalParams, {"speed_rule": "all"}, "speed_rule", "all_nc"),
+        (TopologicalParams, {"separation": 2}, "separation", "inverse_distance"),
+        (TopologicalParams, {"nearest_separation": "yes"}, "nearest_separation", "True"),
+    ],
+)
+def test_bad_switch_names_the_field_and_the_choices(
+    cls: type, kwargs: dict[str, object], name: str, allowed: str
+) -> None:
+    with pytest.raises(ValueError, match=name) as err:
+        cls(**kwargs)
+    assert allowed in str(err.value)
+
+
+def test_switches_are_not_fields_of_the_other_model() -> None:
+    with pytest.raises(TypeError, match="unknown parameter"):
+        MetricParams().replace(separation="unit")
+    with pytest.raises(TypeError):
+        MetricParams(speed_rule="all_nc")  # type: ignore[call-arg]
