@@ -35,13 +35,17 @@ class Interval:
         X: (B, N, 3) positions in m at the end of the interval.
         V: (B, N, 3) velocities in m per frame at the end of the interval.
         gamma: (B, n_max) gamma_t(n), n = 1..n_max, at the end; NaN where dropped.
-        collided: (B,) some frame of the interval had a pair closer than BL.
-        broke_up: (B,) some frame had an agent farther than R_break from the centre.
-        collision_frame: (B,) first such frame counted from the interval's start
-            (1..n_frames), -1 where none.
+        collided: (B,) a collision was found (SPEC section 5): with
+            `event_check="every-frame"` some frame of the interval had a pair
+            closer than BL; with "samples" the interval's last frame had.
+        broke_up: (B,) likewise, an agent farther than R_break from the centre.
+        collision_frame: (B,) the frame of the collision counted from the
+            interval's start (1..n_frames): the first such frame ("every-frame")
+            or the last frame ("samples"); -1 where none.
         breakup_frame: (B,) likewise for breaking-up.
-        min_nn: (B,) smallest nearest-neighbour distance in m over the interval.
-        radius: (B,) largest flock radius in m over the interval.
+        min_nn: (B,) smallest nearest-neighbour distance in m over all the
+            interval's frames (whatever `event_check` is: a measurement, not the event).
+        radius: (B,) largest flock radius in m over all the interval's frames.
     """
 
     X: Array
@@ -55,10 +59,26 @@ class Interval:
     radius: Array
 
 
+EVENT_CHECKS: tuple[str, ...] = ("every-frame", "samples")
+"""When collisions and breaking-up are checked (FlockParams.event_check)."""
+
+
 def _first_true(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
     """(B,) 1-based index of the first True along axis 1, -1 where none."""
     first = np.argmax(mask, axis=1) + 1
     return np.where(mask.any(axis=1), first, -1).astype(np.int64)
+
+
+def event_check(params: FlockParams) -> str:
+    """The params' event-check rule, "every-frame" (SPEC section 5) or "samples".
+
+    Read with a default so that parameter objects without the field (older
+    pickles, other FlockParams subclasses) keep the SPEC rule.
+    """
+    rule = getattr(params, "event_check", "every-frame")
+    if rule not in EVENT_CHECKS:
+        raise ValueError(f"event_check must be one of {EVENT_CHECKS}, got {rule!r}")
+    return str(rule)
 
 
 def advance_interval(
@@ -73,6 +93,12 @@ def advance_interval(
     border: str = "none",
 ) -> Interval:
     """Simulate one interval of B flocks and measure its end.
+
+    The events (SPEC section 5) are judged here and nowhere else, by the rule
+    `params.event_check`: "every-frame" (the default) looks at the state after
+    every frame of the interval; "samples" (the paper's reading, issue 17) only
+    at the state after its last frame, the gamma sample time, so a pair that
+    comes closer than BL and separates again within the interval is not counted.
 
     Args:
         X: (B, N, 3) positions in m.
@@ -89,8 +115,14 @@ def advance_interval(
     """
     frames = params.sample_every if n_frames is None else n_frames
     run = simulate(X, V, J, params, frames, r0=r0)
-    coll = run.min_nn < params.body_length  # SPEC section 5: collision
-    brk = run.radius > params.break_radius  # SPEC section 5: breaking-up
+    min_nn, radius = run.min_nn, run.radius  # (B, frames), the state after each frame
+    if event_check(params) == "samples":
+        # Only the sample time counts: blank every frame but the last.
+        min_nn, radius = min_nn.copy(), radius.copy()
+        min_nn[:, :-1] = np.inf
+        radius[:, :-1] = 0.0
+    coll = min_nn < params.body_length  # SPEC section 5: collision
+    brk = radius > params.break_radius  # SPEC section 5: breaking-up
     gamma = measures.gamma_profile(run.X, run.V, n_max=n_max, border=border)
     return Interval(
         X=run.X,
@@ -117,7 +149,9 @@ class Observation:
         collided: (B,) at least one collision during the observation.
         broke_up: (B,) at least one breaking-up during the observation.
         collision_frame: (B,) first colliding frame counted from the start of the
-            observation (1..T*sample_every), -1 where none.
+            observation (1..T*sample_every), -1 where none; with
+            `event_check="samples"` always the last frame of an interval, a
+            multiple of sample_every.
         breakup_frame: (B,) likewise for breaking-up.
         min_nn: (B,) smallest nearest-neighbour distance in m during the observation.
         X: (B, N, 3) final positions in m.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,87 @@ def test_crowded_collides_and_flies_on() -> None:
 def test_bad_weights_raise(bad: tuple[float, ...]) -> None:
     with pytest.raises(ValueError, match="J"):
         run_observation(MetricParams(n_agents=10, **SHORT), bad, 1, 0)
+
+
+# --------------------------------------------------------------------------- event check
+
+
+def with_event_check(p: MetricParams, rule: str) -> MetricParams:
+    """p with `event_check = rule` (a frozen subclass while FlockParams lacks the field)."""
+    if "event_check" in {f.name for f in dataclasses.fields(p)}:
+        return p.replace(event_check=rule)
+
+    @dataclasses.dataclass(frozen=True)
+    class WithRule(MetricParams):
+        event_check: str = rule
+
+    kept = {f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.init}
+    return WithRule(**kept)
+
+
+def crossing_pair(offset: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Two agents flying head-on past each other at closest distance `offset`.
+
+    With J = 0 each keeps its heading and (equal speeds) its speed: they start
+    1 m apart along x at 0.05 m per frame each, meet at frame 10 and are 1 m
+    apart again after frame 20.
+    """
+    X = np.array([[[0.0, 0.0, 0.0], [1.0, offset, 0.0]]])
+    V = np.array([[[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]]])
+    return X, V, np.zeros((1, 3))
+
+
+def test_samples_rule_ignores_a_contact_inside_the_interval() -> None:
+    p = MetricParams(n_agents=2, sample_every=20)
+    X, V, J = crossing_pair(0.05)
+    every = advance_interval(X, V, J, with_event_check(p, "every-frame"), n_max=1)
+    at_samples = advance_interval(X, V, J, with_event_check(p, "samples"), n_max=1)
+    run = simulate(X, V, J, p, 20)
+    contact = run.min_nn[0] < p.body_length
+    assert contact.any() and not contact[-1]  # the set-up: a contact mid-interval only
+    assert every.collided[0] and every.collision_frame[0] == np.argmax(contact) + 1
+    assert not at_samples.collided[0] and at_samples.collision_frame[0] == -1
+    # The measurement is the same under both rules; only the event differs.
+    np.testing.assert_array_equal(every.min_nn, at_samples.min_nn)
+    np.testing.assert_array_equal(every.X, at_samples.X)
+
+
+@pytest.mark.parametrize("rule", ["every-frame", "samples"])
+def test_events_match_the_rule_frame_by_frame(rule: str) -> None:
+    # Crowded weights collide; R_break between the flocks' final radii makes
+    # some of them break up at the last frame and not the others.
+    base = MetricParams(n_agents=40, **SHORT)
+    X, V = initial_state(base, 6, np.random.default_rng(4))
+    J = np.tile([1.0, 0.0, 0.3], (6, 1))
+    run = simulate(X, V, J, base, 30)  # R_break does not change the flight
+    p = with_event_check(base.replace(breakup_radius=float(np.median(run.radius[:, -1]))), rule)
+    iv = advance_interval(X, V, J, p, n_frames=30, n_max=2)
+    coll = run.min_nn < p.body_length
+    brk = run.radius > p.break_radius
+    if rule == "samples":  # judged from the last frame only, dated to it
+        coll[:, :-1] = False
+        brk[:, :-1] = False
+    for flag, frame, events in ((iv.collided, iv.collision_frame, coll),
+                                (iv.broke_up, iv.breakup_frame, brk)):  # fmt: skip
+        np.testing.assert_array_equal(flag, events.any(axis=1))
+        expected = np.where(events.any(axis=1), np.argmax(events, axis=1) + 1, -1)
+        np.testing.assert_array_equal(frame, expected)
+    assert iv.collided.any() and iv.broke_up.any()
+    if rule == "samples":  # the median splits the final radii
+        assert not iv.broke_up.all()
+
+
+def test_run_observation_dates_sample_events_to_sample_times() -> None:
+    p = with_event_check(MetricParams(n_agents=40, n_samples=6, sample_every=10), "samples")
+    obs = run_observation(p, (1.0, 0.0, 0.0), 4, 2, n_max=1)
+    assert obs.collided.any()
+    hit = obs.collision_frame[obs.collided]
+    np.testing.assert_array_equal(hit % p.sample_every, 0)
+    assert np.all(obs.collision_frame[~obs.collided] == -1)
+
+
+def test_unknown_event_check_raises() -> None:
+    p = with_event_check(MetricParams(n_agents=10, **SHORT), "sometimes")
+    X, V = initial_state(MetricParams(n_agents=10), 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="event_check"):
+        advance_interval(X, V, np.ones((1, 3)), p, n_max=1)

@@ -98,8 +98,11 @@ class FlockEnv(gym.Env[ObsType, ActType]):
 
     Terminated when, in some frame of the step, a collision happened (some pair
     closer than BL = 0.2 m; `check_collision`) or the flock broke up (some agent
-    farther than R_break from the centre of mass; `check_breakup`). Truncated after
-    T = 80 steps (the env's own clock, and `max_episode_steps=80` of the registry).
+    farther than R_break from the centre of mass; `check_breakup`). With
+    `event_check="samples"` (the paper's reading, `reading="paper"`) both are
+    judged only from the state at the end of the step, the gamma sample time
+    (`flock_env.observation.advance_interval`). Truncated after T = 80 steps (the
+    env's own clock, and `max_episode_steps=80` of the registry).
 
     ## Arguments
 
@@ -120,8 +123,10 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     - `model` ("metric"/"topological") and `per_agent` are fixed by the id.
 
     info: "gamma" (n_max,) float64 (filled like the reward, never NaN),
-    "collided" and "broke_up" (bool, during the step), "min_nn_distance" (min over
-    the step's frames, m), "flock_radius" (max over the step's frames, m),
+    "collided" and "broke_up" (bool, during the step, by the event-check rule),
+    "min_nn_distance" (min over all the step's frames, m), "flock_radius" (max over
+    all the step's frames, m; with event_check="every-frame", collided iff
+    min_nn_distance < BL and broke_up iff flock_radius > R_break),
     "polarization", "dropped" ((n_max,) int64, dropped samples in the episode).
 
     ## Version History
