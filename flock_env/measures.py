@@ -1,7 +1,12 @@
 """Measurements of a flock snapshot: anisotropy gamma, border methods, structure.
 
-Pure numpy functions (no state, no RNG) shared by the environments, the
-optimisers and the reproduction scripts (SPEC section 6).
+Pure functions (no state, no RNG) shared by the environments, the optimisers
+and the reproduction scripts (SPEC section 6). They validate their input and
+call the compiled kernels of `flock_env._measure`, where each formula lives
+once: the neighbour search, M, its smallest eigenvector and gamma_t(n) for a
+batch of flocks in one numba call (no Python loop over flocks), the sphere
+border, polarisation and radius. Only the Hanisch border's convex hull (Qhull,
+per flock) and the structure functions Gamma(r), g(r) stay in numpy/scipy.
 
 Conventions:
     * Positions ``X`` and velocities ``V`` are float arrays shaped ``(..., N, 3)``:
@@ -11,7 +16,9 @@ Conventions:
       Every function returns arrays with the same leading dimensions.
     * ``unit(v) = v / |v|`` and ``unit(0) = 0``. Coincident agents therefore give a
       zero neighbour direction, which adds nothing to the projection matrix M; no
-      function ever divides by zero or returns inf.
+      function ever divides by zero or returns inf. (M sums u u^T as
+      d d^T / |d|^2 with d = X_j - X_i, so a pair closer than about 1e-154 m,
+      whose |d|^2 underflows to 0, also counts as coincident.)
     * The n-th nearest neighbour ``j(n:i)`` of agent i is taken among all the other
       agents of the flock (i itself excluded, n = 1 is the nearest). Ties between
       equal distances are broken deterministically (same input, same output).
@@ -64,7 +71,9 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import ConvexHull, QhullError
+
+from flock_env import _measure
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -73,15 +82,13 @@ IntArray = npt.NDArray[np.intp]
 BORDERS: tuple[str, ...] = ("none", "sphere", "sphere_only", "hanisch")
 """The accepted values of the ``border`` argument."""
 
-EIG_RTOL: float = 1e-10
+EIG_RTOL: float = _measure.EIG_RTOL
 """Relative gap below which M's two smallest eigenvalues count as equal.
 
 M has trace 1, so its largest eigenvalue is at least 1/3 and the test is in
 effect ``lambda_2 - lambda_1 <= 1e-10``: far above the rounding of eigh
 (about 1e-16) and far below any gap a non-degenerate flock produces.
 """
-
-_TINY: float = np.finfo(np.float64).tiny
 
 
 # --------------------------------------------------------------------------- checks
@@ -196,75 +203,38 @@ def _squared_distances(x: FloatArray) -> FloatArray:
     return d2
 
 
-def _knn(x: FloatArray, n_max: int, subset: BoolArray | None = None) -> tuple[FloatArray, IntArray]:
+def _flat(x: FloatArray) -> FloatArray:
+    """Checked (..., N, 3) as a C-contiguous (F, N, 3) batch of flocks."""
+    return np.ascontiguousarray(x.reshape((-1, *x.shape[-2:])))
+
+
+def _knn(x: FloatArray, n_max: int) -> tuple[FloatArray, IntArray]:
     """Distances and indices of the n_max nearest neighbours, self excluded.
 
-    A k-d tree per flock (scipy.spatial.cKDTree) finds the n_max + 1 nearest
-    points of every agent once; the agent itself is then removed from its row
-    (if it is not in the row, it is tied at distance 0 with at least n_max
-    coincident agents, and the last column is removed instead). At N = 1200 this
-    is about 20x faster than sorting the N x N distance matrix, at N = 100 about
-    2x, and needs O(N n_max) memory.
+    Compiled (`_measure.snapshot`): per agent the squared distances to all the
+    others, row by row (memory O(N) per flock, no N x N matrix), and a sorted
+    insertion buffer of the n_max smallest; ties keep the lower index first.
 
     Args:
-        x: Checked positions (..., N, 3) in m, N > n_max.
-        n_max: Number of neighbours, 1 <= n_max <= N - 1.
-        subset: Optional mask (..., N): search only among (and for) these agents.
-            Rows of agents outside the subset, and columns beyond the subset's
-            size minus one, hold idx = the agent itself and dist = inf (private
-            marker, never returned by the public API).
+        x: Checked positions (..., N, 3) in m, 1 <= n_max <= N - 1.
+        n_max: Number of neighbours.
 
     Returns:
         dist (..., N, n_max) in m, ascending, and idx (..., N, n_max).
     """
-    lead = x.shape[:-2]
-    n_agents = x.shape[-2]
-    flat = x.reshape((-1, n_agents, 3))
-    n_flocks = flat.shape[0]
-    flat_subset = None if subset is None else subset.reshape((-1, n_agents))
-    dist = np.full((n_flocks, n_agents, n_max), np.inf, dtype=np.float64)
-    idx = np.broadcast_to(np.arange(n_agents)[:, None], (n_flocks, n_agents, n_max)).copy()
-    for f in range(n_flocks):  # a loop over flocks, not agents
-        if flat_subset is None:
-            members = np.arange(n_agents)
-        else:
-            members = np.flatnonzero(flat_subset[f])
-        k = min(n_max, members.size - 1)
-        if k < 1:
-            continue
-        pts = flat[f, members]
-        d_f, i_f = cKDTree(pts).query(pts, k=k + 1)
-        drop = i_f == np.arange(members.size)[:, None]
-        drop[~drop.any(axis=1), -1] = True  # exactly one column dropped per row
-        keep = ~drop
-        dist[f, members, :k] = d_f[keep].reshape(members.size, k)
-        idx[f, members, :k] = members[i_f[keep].reshape(members.size, k)]
-    return dist.reshape((*lead, n_agents, n_max)), idx.reshape((*lead, n_agents, n_max))
+    flat = _flat(x)
+    _, dist, idx, _, _ = _measure.snapshot(flat, flat, _NO_ORDERS, n_keep=n_max)
+    shape = (*x.shape[:-1], n_max)
+    return dist.reshape(shape), idx.reshape(shape).astype(np.intp, copy=False)
+
+
+_NO_ORDERS = np.zeros(0, dtype=np.int64)
 
 
 def _neighbour_directions(x: FloatArray, idx_n: IntArray) -> FloatArray:
     """u_i = unit(X_j - X_i) for neighbour indices idx_n (..., N); returns (..., N, 3)."""
     xj = np.take_along_axis(x, idx_n[..., None], axis=-2)
     return unit(xj - x)
-
-
-def _semi_axes(x: FloatArray) -> FloatArray:
-    """Semi-axes (..., 3) in m, ascending, of the moment-matched uniform ellipsoid.
-
-    Args: checked positions (..., N, 3) in m.
-    """
-    d = x - x.mean(axis=-2, keepdims=True)
-    cov = np.einsum("...ia,...ib->...ab", d, d) / x.shape[-2]  # 1/N moment, no ddof
-    # A uniform ellipsoid of semi-axis a has second moment a^2 / 5 along it.
-    return np.sqrt(5.0 * np.maximum(np.linalg.eigvalsh(cov), 0.0))
-
-
-def _sphere_mask(x: FloatArray) -> BoolArray:
-    """Sphere-extraction centres of checked positions (..., N, 3)."""
-    d = x - x.mean(axis=-2, keepdims=True)
-    r_s = _semi_axes(x)[..., 0]  # the inscribed sphere's radius
-    dist = np.sqrt(np.sum(d * d, axis=-1))
-    return dist < r_s[..., None]
 
 
 def _hull_distance(x: FloatArray) -> FloatArray:
@@ -287,20 +257,6 @@ def _hull_distance(x: FloatArray) -> FloatArray:
         depth = -(pts @ eq[:, :3].T + eq[:, 3])  # (N, facets) distance to each facet plane
         out[f] = np.maximum(depth.min(axis=1), 0.0)
     return out.reshape((*lead, n_agents))
-
-
-def _gamma_from_directions(u: FloatArray, centres: BoolArray, vhat: FloatArray) -> FloatArray:
-    """gamma_t from directions u (..., N, 3), centres (..., N), Vhat (..., 3); NaN if dropped."""
-    w = centres & np.any(u != 0.0, axis=-1)  # centres with a defined direction
-    count = np.sum(w, axis=-1)
-    m = np.einsum("...i,...ia,...ib->...ab", w.astype(np.float64), u, u)
-    m = m / np.maximum(count, 1)[..., None, None]  # eq:M, trace 1 when count > 0
-    lam, vec = np.linalg.eigh(m)  # ascending eigenvalues
-    w_vec = vec[..., :, 0]  # W: eigenvector of the smallest eigenvalue
-    g = np.minimum(np.sum(w_vec * vhat, axis=-1) ** 2, 1.0)  # eq:defgamma
-    regular = (lam[..., 1] - lam[..., 0]) > EIG_RTOL * np.maximum(lam[..., 2], _TINY)
-    ok = (count >= 3) & regular & np.any(vhat != 0.0, axis=-1)
-    return np.where(ok, g, np.nan)
 
 
 # --------------------------------------------------------------------------- public API
@@ -358,7 +314,8 @@ def sphere_centres(X: npt.ArrayLike) -> BoolArray:
     Returns:
         Boolean mask, shape (..., N).
     """
-    return _sphere_mask(_as_points(X))
+    x = _as_points(X)
+    return _measure.sphere_mask(_flat(x)).reshape(x.shape[:-1])
 
 
 def hanisch_centres(X: npt.ArrayLike, n: int) -> BoolArray:
@@ -415,28 +372,15 @@ def gamma(
     x, v = _as_xv(X, V)
     orders, scalar = _check_orders(n, x.shape[-2])
     border = _check_border(border)
-    vhat = unit(v.mean(axis=-2))
-    if border in ("sphere", "sphere_only"):
-        sphere = _sphere_mask(x)
-    elif border == "hanisch":
-        hull_d = _hull_distance(x)
-    if border == "sphere_only":
-        dist, idx = _knn(x, max(orders), subset=sphere)
-        n_sphere = sphere.sum(axis=-1)
-    else:
-        dist, idx = _knn(x, max(orders))
-    out = np.empty((*x.shape[:-2], len(orders)), dtype=np.float64)
-    for k, order in enumerate(orders):
-        u = _neighbour_directions(x, idx[..., order - 1])
-        if border == "none":
-            centres = np.ones(x.shape[:-1], dtype=bool)
-        elif border == "sphere":
-            centres = sphere
-        elif border == "sphere_only":  # order n needs n + 1 agents in the sphere
-            centres = sphere & (n_sphere > order)[..., None]
-        else:
-            centres = hull_d > dist[..., order - 1]
-        out[..., k] = _gamma_from_directions(u, centres, vhat)
+    hull_d = _hull_distance(x).reshape((-1, x.shape[-2])) if border == "hanisch" else None
+    g = _measure.snapshot(
+        _flat(x),
+        _flat(v),
+        np.asarray(orders, dtype=np.int64),
+        _measure.BORDER_CODES[border],
+        hull_d,
+    )[0]
+    out = g.reshape((*x.shape[:-2], len(orders)))
     return out[..., 0] if scalar else out
 
 
@@ -469,8 +413,7 @@ def polarization(V: npt.ArrayLike) -> FloatArray:
         Dimensionless, shape (...).
     """
     v = _as_points(V, "V")
-    m = unit(v).mean(axis=-2)
-    return np.minimum(np.sqrt(np.sum(m * m, axis=-1)), 1.0)
+    return _measure.polarization(_flat(v)).reshape(v.shape[:-2])
 
 
 def min_nn_distance(X: npt.ArrayLike) -> FloatArray:
@@ -496,8 +439,7 @@ def flock_radius(X: npt.ArrayLike) -> FloatArray:
         Radius in m, shape (...).
     """
     x = _as_points(X)
-    d = x - x.mean(axis=-2, keepdims=True)
-    return np.sqrt(np.max(np.sum(d * d, axis=-1), axis=-1))
+    return _measure.radius(_flat(x)).reshape(x.shape[:-2])
 
 
 def principal_semi_axes(X: npt.ArrayLike) -> FloatArray:
@@ -515,7 +457,8 @@ def principal_semi_axes(X: npt.ArrayLike) -> FloatArray:
     Returns:
         Semi-axes in m, ascending, shape (..., 3); zeros for coincident agents.
     """
-    return _semi_axes(_as_points(X))
+    x = _as_points(X)
+    return _measure.semi_axes(_flat(x)).reshape((*x.shape[:-2], 3))
 
 
 def collided(X: npt.ArrayLike, body_length: float) -> BoolArray:

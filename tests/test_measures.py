@@ -561,3 +561,94 @@ def test_principal_semi_axes_batch_and_degenerate():
     assert np.all(np.isfinite(axes))
     with pytest.raises(ValueError, match="X"):
         m.principal_semi_axes(np.zeros((3, 2)))
+
+
+# ------------------------------------------------------------------ against the numpy reference
+
+
+def reference_flocks() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Random and degenerate batches (B, N, 3) for the compiled-vs-reference checks."""
+    rng = np.random.default_rng(19)
+    ball = uniform_ball(rng, (9, 100), radius=5.7)
+    prolate = uniform_ellipsoid(rng, (5, 120), (4.0, 2.0, 1.5))
+    small = uniform_ball(rng, (4, 12))
+    doubled = np.concatenate([small, small[:, :4]], axis=1)  # coincident agents
+    isolated = np.concatenate([small, np.full((4, 1, 3), 1e4)], axis=1)
+    out = {}
+    for name, x in (("ball", ball), ("prolate", prolate), ("doubled", doubled),
+                    ("isolated", isolated)):  # fmt: skip
+        v = rng.normal(size=x.shape) * 0.2 + rng.normal(size=(x.shape[0], 1, 3))
+        out[name] = (x, v)
+    out["two_agents"] = (rng.normal(size=(3, 2, 3)), rng.normal(size=(3, 2, 3)))
+    return out
+
+
+@pytest.mark.parametrize("name", list(reference_flocks()))
+@pytest.mark.parametrize("border", BORDERS)
+def test_compiled_gamma_matches_the_numpy_reference(name, border):
+    from tests import gamma_reference as ref
+
+    x, v = reference_flocks()[name]
+    orders = list(range(1, min(10, x.shape[-2] - 1) + 1))
+    got = m.gamma(x, v, orders, border=border)
+    want = ref.gamma(x, v, orders, border=border)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))  # the same dropped samples
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    if name in ("ball", "prolate"):
+        assert np.isfinite(got).mean() > 0.5  # the comparison is not all NaN
+
+
+@pytest.mark.parametrize("name", list(reference_flocks()))
+def test_compiled_neighbours_and_stats_match_the_numpy_reference(name):
+    from tests import gamma_reference as ref
+
+    x, v = reference_flocks()[name]
+    k = min(7, x.shape[-2] - 1)
+    dist, idx = m.nearest_neighbours(x, k)
+    rdist, ridx = ref.knn(x, k)
+    np.testing.assert_allclose(dist, rdist, rtol=1e-14, atol=0)
+    # Indices agree wherever the distance is not tied (ties: the lower index first).
+    full = np.linalg.norm(x[..., :, None, :] - x[..., None, :, :], axis=-1)
+    tied = (full[..., None, :] == dist[..., :, None]).sum(-1) > 1 + (dist == 0.0)  # self is at 0
+    np.testing.assert_array_equal(idx[~tied], ridx[~tied])
+    np.testing.assert_array_equal(m.sphere_centres(x), ref.sphere_mask(x))
+    d = x - x.mean(axis=-2, keepdims=True)
+    np.testing.assert_allclose(m.flock_radius(x), np.sqrt((d * d).sum(-1).max(-1)), rtol=1e-14)
+    mv = ref.unit(v).mean(axis=-2)
+    np.testing.assert_allclose(m.polarization(v), np.linalg.norm(mv, axis=-1), rtol=1e-14)
+
+
+def test_parallel_and_serial_batches_are_bit_identical():
+    from flock_env import _measure
+
+    x, v = reference_flocks()["ball"]
+    orders = np.arange(1, 9, dtype=np.int64)
+    for border in (0, 1, 2):
+        args = (x, v, orders, border, np.zeros(x.shape[:2]), 6, True, 3.27)
+        outs = []
+        for run in (_measure._snapshot_serial, _measure._snapshot_parallel):
+            res = (np.empty((9, 8)), np.empty((9, 100, 6)), np.empty((9, 100, 6), np.int64),
+                   np.zeros((9, 100), np.int64), np.zeros((9, 5)))  # fmt: skip
+            run(*args, *res)
+            outs.append(res)
+        for a, b in zip(*outs, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_snapshot_count_and_stats_match_plain_numpy():
+    from flock_env import _measure
+
+    x, v = reference_flocks()["ball"]
+    R = 3.27
+    _, dist, idx, count, stats = _measure.snapshot(x, v, np.zeros(0, np.int64), 0, None, 3, True, R)
+    d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
+    np.testing.assert_array_equal(count, (d < R).sum(-1) - 1)
+    others = d + np.diag(np.full(100, np.inf))
+    nn = np.sort(others, axis=-1)[..., :3]
+    np.testing.assert_allclose(dist, nn, rtol=1e-14)
+    np.testing.assert_array_equal(idx, np.argsort(others, axis=-1, kind="stable")[..., :3])
+    np.testing.assert_allclose(stats[:, _measure.STAT_MIN_NN], nn[..., 0].min(-1), rtol=1e-14)
+    np.testing.assert_allclose(stats[:, _measure.STAT_MEAN_NN], nn[..., 0].mean(-1), rtol=1e-13)
+    np.testing.assert_allclose(
+        stats[:, _measure.STAT_MEAN_SPEED], np.linalg.norm(v, axis=-1).mean(-1), rtol=1e-13
+    )

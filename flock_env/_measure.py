@@ -1,0 +1,455 @@
+"""Compiled (numba) measurements of B flock snapshots. Private: use `flock_env.measures`.
+
+Every formula of SPEC section 6 that is evaluated on a snapshot lives here
+once, as a per-flock function; the batch entry points loop over flocks (a
+prange when there are several flocks and threads) and `flock_env.measures`
+validates the input and calls them. The envs use `snapshot`, which measures
+in one call everything a step needs: gamma_t(n) for the requested ranks, the
+nearest-neighbour distances of the features, the metric neighbour count,
+polarisation, radius and mean speed.
+
+Interface arrays are float64 and C-contiguous:
+    X, V  (B, N, 3)  positions in m, velocities in any unit
+    orders (m,) int64 neighbour ranks n >= 1 of gamma_t(n), any order, repeats allowed
+
+Neighbour search: for each agent the squared distances to all others are
+computed row by row (no N x N matrix) and the k nearest kept in a sorted
+insertion buffer; ties are broken by the lower index (the order of a stable
+sort of (distance, index)). A rank that has no neighbour (fewer than k
+candidates) is marked by index -1 and distance inf.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+EIG_RTOL: float = 1e-10
+"""Relative gap below which M's two smallest eigenvalues count as equal (see measures)."""
+
+_TINY: float = float(np.finfo(np.float64).tiny)
+
+BORDER_CODES: dict[str, int] = {"none": 0, "sphere": 1, "sphere_only": 2, "hanisch": 3}
+"""The border methods as the kernels' integer codes."""
+
+# Rows of the (B, 5) statistics of `snapshot`.
+STAT_POLARIZATION, STAT_MIN_NN, STAT_MEAN_NN, STAT_RADIUS, STAT_MEAN_SPEED = range(5)
+N_STATS = 5
+
+
+# ----------------------------------------------------------------------------------
+# Per-flock formulas
+# ----------------------------------------------------------------------------------
+
+
+@njit(inline="always")
+def _unit3(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """unit(v) = v / |v|, unit(0) = 0, scaled by the largest component first.
+
+    The same operations in the same order as `measures.unit`, so the two agree
+    bit for bit, and neither overflows nor underflows for finite input.
+    """
+    s = max(abs(x), abs(y), abs(z))
+    if s == 0.0:
+        return 0.0, 0.0, 0.0
+    x /= s
+    y /= s
+    z /= s
+    n = math.sqrt(x * x + y * y + z * z)
+    return x / n, y / n, z / n
+
+
+@njit(cache=True)
+def _polarization(v: np.ndarray) -> float:
+    """|mean_i unit(V_i)| in [0, 1] of one flock's velocities v (N, 3)."""
+    N = v.shape[0]
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for i in range(N):
+        ux, uy, uz = _unit3(v[i, 0], v[i, 1], v[i, 2])
+        sx += ux
+        sy += uy
+        sz += uz
+    sx /= N
+    sy /= N
+    sz /= N
+    return min(math.sqrt(sx * sx + sy * sy + sz * sz), 1.0)
+
+
+@njit(cache=True)
+def _centre(x: np.ndarray) -> tuple[float, float, float]:
+    """Centre of mass (m) of one flock's positions x (N, 3)."""
+    N = x.shape[0]
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    for i in range(N):
+        cx += x[i, 0]
+        cy += x[i, 1]
+        cz += x[i, 2]
+    return cx / N, cy / N, cz / N
+
+
+@njit(cache=True)
+def _radius(x: np.ndarray) -> float:
+    """Flock radius max_i |X_i - mean X| in m of one flock (SPEC section 5)."""
+    cx, cy, cz = _centre(x)
+    r2 = 0.0
+    for i in range(x.shape[0]):
+        dx = x[i, 0] - cx
+        dy = x[i, 1] - cy
+        dz = x[i, 2] - cz
+        r2 = max(r2, dx * dx + dy * dy + dz * dz)
+    return math.sqrt(r2)
+
+
+@njit(cache=True)
+def _semi_axes(x: np.ndarray, out: np.ndarray) -> None:
+    """Fill out (3,) with sqrt(5 lambda_k), ascending: semi-axes in m of the matched ellipsoid.
+
+    lambda_k are the eigenvalues of the 1/N position covariance; a uniform
+    ellipsoid of semi-axis a has second moment a^2 / 5 along it.
+    """
+    N = x.shape[0]
+    cx, cy, cz = _centre(x)
+    cov = np.zeros((3, 3))
+    for i in range(N):
+        d0 = x[i, 0] - cx
+        d1 = x[i, 1] - cy
+        d2 = x[i, 2] - cz
+        cov[0, 0] += d0 * d0
+        cov[0, 1] += d0 * d1
+        cov[0, 2] += d0 * d2
+        cov[1, 1] += d1 * d1
+        cov[1, 2] += d1 * d2
+        cov[2, 2] += d2 * d2
+    cov[1, 0] = cov[0, 1]
+    cov[2, 0] = cov[0, 2]
+    cov[2, 1] = cov[1, 2]
+    cov /= N
+    lam = np.linalg.eigvalsh(cov)
+    for k in range(3):
+        out[k] = math.sqrt(5.0 * max(lam[k], 0.0))
+
+
+@njit(cache=True)
+def _sphere_mask(x: np.ndarray, out: np.ndarray) -> int:
+    """Mark in out (N,) the agents strictly within r_s = sqrt(5 lambda_min) of the centre.
+
+    Returns their count. r_s is the smallest semi-axis (SPEC section 6, "sphere").
+    """
+    axes = np.empty(3)
+    _semi_axes(x, axes)
+    r_s = axes[0]
+    cx, cy, cz = _centre(x)
+    count = 0
+    for i in range(x.shape[0]):
+        dx = x[i, 0] - cx
+        dy = x[i, 1] - cy
+        dz = x[i, 2] - cz
+        inside = math.sqrt(dx * dx + dy * dy + dz * dz) < r_s
+        out[i] = inside
+        count += inside
+    return count
+
+
+@njit(inline="always")
+def _select(row: np.ndarray, i: int, k: int, member: np.ndarray, only_members: bool,
+            bd: np.ndarray, bi: np.ndarray) -> None:  # fmt: skip
+    """The k smallest row[j], j != i (and member[j] if only_members), into bd[:k], bi[:k].
+
+    Candidates are scanned in increasing j against the current k-th smallest
+    and inserted by shifting; an equal distance goes after the ones already
+    there, so ties keep the lower index first. Unfilled ranks keep inf and -1.
+    """
+    for q in range(k):
+        bd[q] = np.inf
+        bi[q] = -1
+    last = np.inf
+    for j in range(row.shape[0]):
+        d2 = row[j]
+        if d2 < last and j != i and (member[j] or not only_members):
+            p = k - 1
+            while p > 0 and bd[p - 1] > d2:
+                bd[p] = bd[p - 1]
+                bi[p] = bi[p - 1]
+                p -= 1
+            bd[p] = d2
+            bi[p] = j
+            last = bd[k - 1]
+
+
+@njit(cache=True)
+def _gamma_of_m(m: np.ndarray, count: int, vx: float, vy: float, vz: float) -> float:
+    """gamma_t = (W . Vhat)^2 from the summed u u^T m (6,) of `count` directions; NaN if dropped.
+
+    m holds the upper triangle (xx, xy, xz, yy, yz, zz) of sum_i u_i u_i^T;
+    dividing by the count gives M (paper eq:M, trace 1). The sample is dropped
+    (SPEC section 6) when fewer than 3 directions are defined, when the two
+    smallest eigenvalues of M are equal to rounding (W undefined), or when
+    Vhat = 0.
+    """
+    if count < 3 or (vx == 0.0 and vy == 0.0 and vz == 0.0):
+        return np.nan
+    M = np.empty((3, 3))
+    M[0, 0] = m[0] / count
+    M[0, 1] = m[1] / count
+    M[0, 2] = m[2] / count
+    M[1, 1] = m[3] / count
+    M[1, 2] = m[4] / count
+    M[2, 2] = m[5] / count
+    M[1, 0] = M[0, 1]
+    M[2, 0] = M[0, 2]
+    M[2, 1] = M[1, 2]
+    lam, vec = np.linalg.eigh(M)  # ascending eigenvalues
+    if not (lam[1] - lam[0]) > EIG_RTOL * max(lam[2], _TINY):
+        return np.nan
+    w = vec[0, 0] * vx + vec[1, 0] * vy + vec[2, 0] * vz  # W: smallest eigenvalue's vector
+    return min(w * w, 1.0)  # eq:defgamma
+
+
+@njit(cache=True)
+def _flock(
+    x: np.ndarray,
+    v: np.ndarray,
+    orders: np.ndarray,
+    border: int,
+    hull_d: np.ndarray,
+    n_keep: int,
+    want_nn: bool,
+    R: float,
+    gamma: np.ndarray,
+    dist: np.ndarray,
+    idx: np.ndarray,
+    count_R: np.ndarray,
+    stats: np.ndarray,
+) -> None:
+    """Measure one flock x, v (N, 3); see `snapshot` for the arguments and outputs."""
+    N = x.shape[0]
+    n_orders = orders.shape[0]
+    k_gamma = 0
+    for o in range(n_orders):
+        k_gamma = max(k_gamma, orders[o])
+    k_gamma = min(k_gamma, N - 1)
+    # Centres and, for sphere_only, the agents that remain in the flock.
+    member = np.ones(N, dtype=np.bool_)
+    n_member = N
+    if border == 1 or border == 2:
+        n_member = _sphere_mask(x, member)
+    # The full-flock neighbour buffer serves the features, the nn statistics
+    # and gamma (except sphere_only, which searches the sphere's agents only).
+    k_full = n_keep
+    if want_nn:
+        k_full = max(k_full, 1)
+    if border != 2 and n_orders > 0:
+        k_full = max(k_full, k_gamma)
+    k_full = min(k_full, N - 1)
+    k_sub = k_gamma if (border == 2 and n_orders > 0) else 0
+    all_rows = n_keep > 0 or want_nn or R > 0.0
+    bd = np.empty(max(k_full, 1))
+    bi = np.empty(max(k_full, 1), dtype=np.int64)
+    sd = np.empty(max(k_sub, 1))
+    si = np.empty(max(k_sub, 1), dtype=np.int64)
+    row = np.empty(N)
+    macc = np.zeros((max(n_orders, 1), 6))
+    mcount = np.zeros(max(n_orders, 1), dtype=np.int64)
+    nn_min = np.inf
+    nn_sum = 0.0
+    for i in range(N):
+        # Rows needed: every agent for the features; else only the centres.
+        if not (all_rows or (n_orders > 0 and (border == 0 or border == 3 or member[i]))):
+            continue
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
+        for j in range(N):
+            dx = x[j, 0] - xi
+            dy = x[j, 1] - yi
+            dz = x[j, 2] - zi
+            row[j] = dx * dx + dy * dy + dz * dz
+        if R > 0.0:
+            c = 0
+            for j in range(N):
+                c += math.sqrt(row[j]) < R
+            count_R[i] = c - 1  # i itself (distance 0 < R) excluded
+        if k_full > 0:
+            _select(row, i, k_full, member, False, bd, bi)
+        if k_sub > 0 and member[i]:
+            _select(row, i, k_sub, member, True, sd, si)
+        for n in range(min(n_keep, k_full)):
+            dist[i, n] = math.sqrt(bd[n])
+            idx[i, n] = bi[n]
+        if want_nn:
+            d1 = math.sqrt(bd[0])
+            nn_min = min(nn_min, d1)
+            nn_sum += d1
+        # Sums of u u^T over the centres, one per requested rank (eq:M).
+        for o in range(n_orders):
+            n = orders[o]
+            if border == 2:
+                if not member[i] or n_member <= n:  # rank n needs n + 1 agents
+                    continue
+                j = si[n - 1]
+                d2 = sd[n - 1]
+            else:
+                if border == 1 and not member[i]:
+                    continue
+                if border == 3 and not hull_d[i] > math.sqrt(bd[n - 1]):
+                    continue  # Hanisch: the n-ball must lie inside the hull
+                j = bi[n - 1]
+                d2 = bd[n - 1]
+            if d2 == 0.0:
+                continue  # a coincident neighbour has no direction
+            # u u^T = d d^T / |d|^2, d = X_j - X_i, with |d|^2 the selection's own value.
+            dx = x[j, 0] - xi
+            dy = x[j, 1] - yi
+            dz = x[j, 2] - zi
+            inv = 1.0 / d2
+            macc[o, 0] += dx * dx * inv
+            macc[o, 1] += dx * dy * inv
+            macc[o, 2] += dx * dz * inv
+            macc[o, 3] += dy * dy * inv
+            macc[o, 4] += dy * dz * inv
+            macc[o, 5] += dz * dz * inv
+            mcount[o] += 1
+    if n_orders > 0:
+        mx = 0.0
+        my = 0.0
+        mz = 0.0
+        for i in range(N):
+            mx += v[i, 0]
+            my += v[i, 1]
+            mz += v[i, 2]
+        hx, hy, hz = _unit3(mx / N, my / N, mz / N)  # Vhat, over all agents
+        for o in range(n_orders):
+            gamma[o] = _gamma_of_m(macc[o], mcount[o], hx, hy, hz)
+    if want_nn:
+        speed = 0.0
+        for i in range(N):
+            speed += math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
+        stats[STAT_POLARIZATION] = _polarization(v)
+        stats[STAT_MIN_NN] = nn_min
+        stats[STAT_MEAN_NN] = nn_sum / N
+        stats[STAT_RADIUS] = _radius(x)
+        stats[STAT_MEAN_SPEED] = speed / N
+
+
+# ----------------------------------------------------------------------------------
+# Batch drivers: the same per-flock function, serial or a prange over flocks
+# ----------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _snapshot_serial(X, V, orders, border, hull_d, n_keep, want_nn, R, g, d, ix, c, s):  # type: ignore[no-untyped-def]
+    for b in range(X.shape[0]):
+        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], d[b], ix[b],
+               c[b], s[b])  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, d, ix, c, s):  # type: ignore[no-untyped-def]
+    for b in prange(X.shape[0]):
+        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], d[b], ix[b],
+               c[b], s[b])  # fmt: skip
+
+
+@njit(cache=True)
+def _polarization_batch(V: np.ndarray, out: np.ndarray) -> None:
+    for b in range(V.shape[0]):
+        out[b] = _polarization(V[b])
+
+
+@njit(cache=True)
+def _radius_batch(X: np.ndarray, out: np.ndarray) -> None:
+    for b in range(X.shape[0]):
+        out[b] = _radius(X[b])
+
+
+@njit(cache=True)
+def _semi_axes_batch(X: np.ndarray, out: np.ndarray) -> None:
+    for b in range(X.shape[0]):
+        _semi_axes(X[b], out[b])
+
+
+@njit(cache=True)
+def _sphere_batch(X: np.ndarray, out: np.ndarray) -> None:
+    for b in range(X.shape[0]):
+        _sphere_mask(X[b], out[b])
+
+
+def _parallel(B: int) -> bool:
+    """A prange over flocks only pays with several flocks and threads."""
+    return B >= 2 and numba.get_num_threads() >= 2
+
+
+def snapshot(
+    X: np.ndarray,
+    V: np.ndarray,
+    orders: np.ndarray,
+    border: int = 0,
+    hull_d: np.ndarray | None = None,
+    n_keep: int = 0,
+    want_nn: bool = False,
+    R: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Measure B flocks in one compiled call. Inputs must be checked by the caller.
+
+    Args:
+        X: (B, N, 3) C-contiguous float64 positions in m, N >= 2.
+        V: (B, N, 3) velocities (only directions and norms are used).
+        orders: (m,) int64 ranks n of gamma_t(n), 1 <= n <= N - 1 (m may be 0).
+        border: BORDER_CODES value.
+        hull_d: (B, N) distances in m to the convex hull's boundary (border 3 only).
+        n_keep: Neighbour distances and indices to return per agent (0 for none).
+        want_nn: Fill the statistics (polarisation, min and mean nearest-neighbour
+            distance, radius, mean speed).
+        R: If > 0, count per agent the other agents closer than R (m).
+
+    Returns:
+        gamma (B, m) (NaN where dropped), dist (B, N, n_keep) in m, idx (B, N, n_keep)
+        int64, count_R (B, N) int64 (zeros unless R > 0), stats (B, N_STATS) (zeros
+        unless want_nn; rows STAT_*).
+    """
+    B, N, _ = X.shape
+    m = orders.shape[0]
+    gamma = np.empty((B, m))
+    dist = np.empty((B, N, n_keep))
+    idx = np.empty((B, N, n_keep), dtype=np.int64)
+    count_R = np.zeros((B, N), dtype=np.int64)
+    stats = np.zeros((B, N_STATS))
+    hull = np.zeros((B, N)) if hull_d is None else hull_d
+    run = _snapshot_parallel if _parallel(B) else _snapshot_serial
+    run(X, V, orders, border, hull, n_keep, want_nn, R, gamma, dist, idx, count_R, stats)
+    return gamma, dist, idx, count_R, stats
+
+
+def polarization(V: np.ndarray) -> np.ndarray:
+    """(B,) polarisation of checked C-contiguous velocities (B, N, 3)."""
+    out = np.empty(V.shape[0])
+    _polarization_batch(V, out)
+    return out
+
+
+def radius(X: np.ndarray) -> np.ndarray:
+    """(B,) flock radius in m of checked C-contiguous positions (B, N, 3)."""
+    out = np.empty(X.shape[0])
+    _radius_batch(X, out)
+    return out
+
+
+def semi_axes(X: np.ndarray) -> np.ndarray:
+    """(B, 3) ascending semi-axes in m of checked C-contiguous positions (B, N, 3)."""
+    out = np.empty((X.shape[0], 3))
+    _semi_axes_batch(X, out)
+    return out
+
+
+def sphere_mask(X: np.ndarray) -> np.ndarray:
+    """(B, N) sphere-extraction centres of checked C-contiguous positions (B, N, 3)."""
+    out = np.empty(X.shape[:2], dtype=np.bool_)
+    _sphere_batch(X, out)
+    return out
