@@ -184,16 +184,19 @@ def _select(row: np.ndarray, i: int, k: int, member: np.ndarray, only_members: b
 
 
 @njit(cache=True)
-def _gamma_of_m(m: np.ndarray, count: int, vx: float, vy: float, vz: float) -> float:
+def _gamma_of_m(
+    m: np.ndarray, count: int, vx: float, vy: float, vz: float, axis: np.ndarray
+) -> float:
     """gamma_t = (W . Vhat)^2 from the summed u u^T m (6,) of `count` directions; NaN if dropped.
 
     m holds the upper triangle (xx, xy, xz, yy, yz, zz) of sum_i u_i u_i^T;
-    dividing by the count gives M (paper eq:M, trace 1). The sample is dropped
-    (SPEC section 6) when fewer than 3 directions are defined, when the two
-    smallest eigenvalues of M are equal to rounding (W undefined), or when
-    Vhat = 0.
+    dividing by the count gives M (paper eq:M, trace 1). M is irregular when
+    fewer than 3 directions are defined or its two smallest eigenvalues are
+    equal to rounding (W undefined); the sample is dropped (SPEC section 6)
+    then, and when Vhat = 0. axis (3,) receives W (NaN where M is irregular).
     """
-    if count < 3 or (vx == 0.0 and vy == 0.0 and vz == 0.0):
+    axis[:] = np.nan
+    if count < 3:
         return np.nan
     M = np.empty((3, 3))
     M[0, 0] = m[0] / count
@@ -208,8 +211,101 @@ def _gamma_of_m(m: np.ndarray, count: int, vx: float, vy: float, vz: float) -> f
     lam, vec = np.linalg.eigh(M)  # ascending eigenvalues
     if not (lam[1] - lam[0]) > EIG_RTOL * max(lam[2], _TINY):
         return np.nan
+    axis[0] = vec[0, 0]
+    axis[1] = vec[1, 0]
+    axis[2] = vec[2, 0]
+    if vx == 0.0 and vy == 0.0 and vz == 0.0:
+        return np.nan
     w = vec[0, 0] * vx + vec[1, 0] * vy + vec[2, 0] * vz  # W: smallest eigenvalue's vector
     return min(w * w, 1.0)  # eq:defgamma
+
+
+@njit(cache=True)
+def _neighbours(
+    x: np.ndarray,
+    rows: np.ndarray,
+    k: int,
+    member: np.ndarray,
+    only_members: bool,
+    R: float,
+    nb_d2: np.ndarray,
+    nb_i: np.ndarray,
+    count_R: np.ndarray,
+) -> None:
+    """The k nearest others (squared distances nb_d2, indices nb_i, (N, k)) of the agents rows.
+
+    With only_members, both the agents searched for and those searched among
+    are the members (sphere_only). If R > 0, count_R[i] = the other agents
+    closer than R (m). Row by row over all pairs: O(N^2) time, O(N) scratch.
+    """
+    N = x.shape[0]
+    row = np.empty(N)
+    for i in range(N):
+        if not rows[i]:
+            continue
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
+        for j in range(N):
+            dx = x[j, 0] - xi
+            dy = x[j, 1] - yi
+            dz = x[j, 2] - zi
+            row[j] = dx * dx + dy * dy + dz * dz
+        if R > 0.0:
+            c = 0
+            for j in range(N):
+                c += math.sqrt(row[j]) < R
+            count_R[i] = c - 1  # i itself (distance 0 < R) excluded
+        if k > 0:
+            _select(row, i, k, member, only_members, nb_d2[i], nb_i[i])
+
+
+@njit(cache=True)
+def _direction_sum(
+    x: np.ndarray, n: int, centres: np.ndarray, hull_d: np.ndarray, hanisch: bool,
+    nb_d2: np.ndarray, nb_i: np.ndarray, m: np.ndarray,
+) -> int:  # fmt: skip
+    """M (6,) = sum over the centres of u u^T for rank n (eq:M); returns the count.
+
+    u u^T = d d^T / |d|^2 with d = X_j(n:i) - X_i and |d|^2 the selection's
+    own value; a coincident neighbour (|d|^2 = 0) has no direction and is not
+    counted. Hanisch: agent i is a centre only if its n-ball lies inside the
+    hull, hull_d[i] > r_i,j(n).
+    """
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    m3 = 0.0
+    m4 = 0.0
+    m5 = 0.0
+    count = 0
+    for i in range(x.shape[0]):
+        if not centres[i]:
+            continue
+        d2 = nb_d2[i, n - 1]
+        if hanisch and not hull_d[i] > math.sqrt(d2):
+            continue
+        if d2 == 0.0 or nb_i[i, n - 1] < 0:
+            continue
+        j = nb_i[i, n - 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        inv = 1.0 / d2
+        m0 += dx * dx * inv
+        m1 += dx * dy * inv
+        m2 += dx * dz * inv
+        m3 += dy * dy * inv
+        m4 += dy * dz * inv
+        m5 += dz * dz * inv
+        count += 1
+    m[0] = m0
+    m[1] = m1
+    m[2] = m2
+    m[3] = m3
+    m[4] = m4
+    m[5] = m5
+    return count
 
 
 @njit(cache=True)
@@ -223,6 +319,7 @@ def _flock(
     want_nn: bool,
     R: float,
     gamma: np.ndarray,
+    axes: np.ndarray,
     dist: np.ndarray,
     idx: np.ndarray,
     count_R: np.ndarray,
@@ -240,82 +337,26 @@ def _flock(
     n_member = N
     if border == 1 or border == 2:
         n_member = _sphere_mask(x, member)
-    # The full-flock neighbour buffer serves the features, the nn statistics
-    # and gamma (except sphere_only, which searches the sphere's agents only).
+    # The full-flock search serves the features, the nn statistics and gamma
+    # (except sphere_only, whose gamma searches the sphere's agents only).
     k_full = n_keep
     if want_nn:
         k_full = max(k_full, 1)
     if border != 2 and n_orders > 0:
         k_full = max(k_full, k_gamma)
     k_full = min(k_full, N - 1)
-    k_sub = k_gamma if (border == 2 and n_orders > 0) else 0
-    all_rows = n_keep > 0 or want_nn or R > 0.0
-    bd = np.empty(max(k_full, 1))
-    bi = np.empty(max(k_full, 1), dtype=np.int64)
-    sd = np.empty(max(k_sub, 1))
-    si = np.empty(max(k_sub, 1), dtype=np.int64)
-    row = np.empty(N)
-    macc = np.zeros((max(n_orders, 1), 6))
-    mcount = np.zeros(max(n_orders, 1), dtype=np.int64)
-    nn_min = np.inf
-    nn_sum = 0.0
+    # Rows needed: every agent for the features; else only gamma's centres.
+    rows = np.empty(N, dtype=np.bool_)
+    every = n_keep > 0 or want_nn or R > 0.0
     for i in range(N):
-        # Rows needed: every agent for the features; else only the centres.
-        if not (all_rows or (n_orders > 0 and (border == 0 or border == 3 or member[i]))):
-            continue
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
-        for j in range(N):
-            dx = x[j, 0] - xi
-            dy = x[j, 1] - yi
-            dz = x[j, 2] - zi
-            row[j] = dx * dx + dy * dy + dz * dz
-        if R > 0.0:
-            c = 0
-            for j in range(N):
-                c += math.sqrt(row[j]) < R
-            count_R[i] = c - 1  # i itself (distance 0 < R) excluded
-        if k_full > 0:
-            _select(row, i, k_full, member, False, bd, bi)
-        if k_sub > 0 and member[i]:
-            _select(row, i, k_sub, member, True, sd, si)
+        rows[i] = every or (n_orders > 0 and (border == 0 or border == 3 or member[i]))
+    nb_d2 = np.full((N, max(k_full, 1)), np.inf)
+    nb_i = np.full((N, max(k_full, 1)), -1, dtype=np.int64)
+    _neighbours(x, rows, k_full, member, False, R, nb_d2, nb_i, count_R)
+    for i in range(N):
         for n in range(min(n_keep, k_full)):
-            dist[i, n] = math.sqrt(bd[n])
-            idx[i, n] = bi[n]
-        if want_nn:
-            d1 = math.sqrt(bd[0])
-            nn_min = min(nn_min, d1)
-            nn_sum += d1
-        # Sums of u u^T over the centres, one per requested rank (eq:M).
-        for o in range(n_orders):
-            n = orders[o]
-            if border == 2:
-                if not member[i] or n_member <= n:  # rank n needs n + 1 agents
-                    continue
-                j = si[n - 1]
-                d2 = sd[n - 1]
-            else:
-                if border == 1 and not member[i]:
-                    continue
-                if border == 3 and not hull_d[i] > math.sqrt(bd[n - 1]):
-                    continue  # Hanisch: the n-ball must lie inside the hull
-                j = bi[n - 1]
-                d2 = bd[n - 1]
-            if d2 == 0.0:
-                continue  # a coincident neighbour has no direction
-            # u u^T = d d^T / |d|^2, d = X_j - X_i, with |d|^2 the selection's own value.
-            dx = x[j, 0] - xi
-            dy = x[j, 1] - yi
-            dz = x[j, 2] - zi
-            inv = 1.0 / d2
-            macc[o, 0] += dx * dx * inv
-            macc[o, 1] += dx * dy * inv
-            macc[o, 2] += dx * dz * inv
-            macc[o, 3] += dy * dy * inv
-            macc[o, 4] += dy * dz * inv
-            macc[o, 5] += dz * dz * inv
-            mcount[o] += 1
+            dist[i, n] = math.sqrt(nb_d2[i, n])
+            idx[i, n] = nb_i[i, n]
     if n_orders > 0:
         mx = 0.0
         my = 0.0
@@ -325,11 +366,29 @@ def _flock(
             my += v[i, 1]
             mz += v[i, 2]
         hx, hy, hz = _unit3(mx / N, my / N, mz / N)  # Vhat, over all agents
+        src_d2, src_i = nb_d2, nb_i
+        if border == 2 and k_gamma > 0:
+            src_d2 = np.full((N, k_gamma), np.inf)
+            src_i = np.full((N, k_gamma), -1, dtype=np.int64)
+            _neighbours(x, member, k_gamma, member, True, 0.0, src_d2, src_i, count_R)
+        centres = member if border != 0 else rows
+        m = np.empty(6)
         for o in range(n_orders):
-            gamma[o] = _gamma_of_m(macc[o], mcount[o], hx, hy, hz)
+            n = orders[o]
+            if border == 2 and n_member <= n:  # rank n needs n + 1 agents in the sphere
+                gamma[o] = np.nan
+                axes[o] = np.nan
+                continue
+            c = _direction_sum(x, n, centres, hull_d, border == 3, src_d2, src_i, m)
+            gamma[o] = _gamma_of_m(m, c, hx, hy, hz, axes[o])
     if want_nn:
+        nn_min = np.inf
+        nn_sum = 0.0
         speed = 0.0
         for i in range(N):
+            d1 = math.sqrt(nb_d2[i, 0])
+            nn_min = min(nn_min, d1)
+            nn_sum += d1
             speed += math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
         stats[STAT_POLARIZATION] = _polarization(v)
         stats[STAT_MIN_NN] = nn_min
@@ -344,17 +403,17 @@ def _flock(
 
 
 @njit(cache=True)
-def _snapshot_serial(X, V, orders, border, hull_d, n_keep, want_nn, R, g, d, ix, c, s):  # type: ignore[no-untyped-def]
+def _snapshot_serial(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s):  # type: ignore[no-untyped-def]
     for b in range(X.shape[0]):
-        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], d[b], ix[b],
-               c[b], s[b])  # fmt: skip
+        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], w[b], d[b],
+               ix[b], c[b], s[b])  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
-def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, d, ix, c, s):  # type: ignore[no-untyped-def]
+def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s):  # type: ignore[no-untyped-def]
     for b in prange(X.shape[0]):
-        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], d[b], ix[b],
-               c[b], s[b])  # fmt: skip
+        _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], w[b], d[b],
+               ix[b], c[b], s[b])  # fmt: skip
 
 
 @njit(cache=True)
@@ -395,7 +454,7 @@ def snapshot(
     n_keep: int = 0,
     want_nn: bool = False,
     R: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Measure B flocks in one compiled call. Inputs must be checked by the caller.
 
     Args:
@@ -410,21 +469,23 @@ def snapshot(
         R: If > 0, count per agent the other agents closer than R (m).
 
     Returns:
-        gamma (B, m) (NaN where dropped), dist (B, N, n_keep) in m, idx (B, N, n_keep)
+        gamma (B, m) (NaN where dropped), axes (B, m, 3) W of each rank (NaN where M
+        is irregular), dist (B, N, n_keep) in m, idx (B, N, n_keep)
         int64, count_R (B, N) int64 (zeros unless R > 0), stats (B, N_STATS) (zeros
         unless want_nn; rows STAT_*).
     """
     B, N, _ = X.shape
     m = orders.shape[0]
     gamma = np.empty((B, m))
+    axes = np.empty((B, m, 3))
     dist = np.empty((B, N, n_keep))
     idx = np.empty((B, N, n_keep), dtype=np.int64)
     count_R = np.zeros((B, N), dtype=np.int64)
     stats = np.zeros((B, N_STATS))
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     run = _snapshot_parallel if _parallel(B) else _snapshot_serial
-    run(X, V, orders, border, hull, n_keep, want_nn, R, gamma, dist, idx, count_R, stats)
-    return gamma, dist, idx, count_R, stats
+    run(X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats)
+    return gamma, axes, dist, idx, count_R, stats
 
 
 def polarization(V: np.ndarray) -> np.ndarray:

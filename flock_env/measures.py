@@ -68,6 +68,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -223,7 +224,7 @@ def _knn(x: FloatArray, n_max: int) -> tuple[FloatArray, IntArray]:
         dist (..., N, n_max) in m, ascending, and idx (..., N, n_max).
     """
     flat = _flat(x)
-    _, dist, idx, _, _ = _measure.snapshot(flat, flat, _NO_ORDERS, n_keep=n_max)
+    _, _, dist, idx, _, _ = _measure.snapshot(flat, flat, _NO_ORDERS, n_keep=n_max)
     shape = (*x.shape[:-1], n_max)
     return dist.reshape(shape), idx.reshape(shape).astype(np.intp, copy=False)
 
@@ -260,6 +261,108 @@ def _hull_distance(x: FloatArray) -> FloatArray:
 
 
 # --------------------------------------------------------------------------- public API
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What `snapshot` measures on B flocks in one compiled call.
+
+    Attributes:
+        gamma: (B, n_max) gamma_t(n) for n = 1..n_max, NaN where dropped.
+        polarization: (B,) |mean_i unit(V_i)|.
+        min_nn: (B,) smallest nearest-neighbour distance in m (collided iff < BL).
+        mean_nn: (B,) mean over agents of the nearest-neighbour distance in m.
+        radius: (B,) flock radius max_i |X_i - mean X| in m.
+        mean_speed: (B,) mean_i |V_i|, in the unit of V.
+        nn_dist: (B, N, n_neighbours) distances in m to the n-th nearest neighbours.
+        nn_idx: (B, N, n_neighbours) their agent indices.
+        count: (B, N) other agents closer than count_radius (zeros without one).
+    """
+
+    gamma: FloatArray
+    polarization: FloatArray
+    min_nn: FloatArray
+    mean_nn: FloatArray
+    radius: FloatArray
+    mean_speed: FloatArray
+    nn_dist: FloatArray
+    nn_idx: npt.NDArray[np.int64]
+    count: npt.NDArray[np.int64]
+
+
+def snapshot(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    n_max: int = 10,
+    border: str = "none",
+    *,
+    n_neighbours: int = 0,
+    count_radius: float | None = None,
+    check: bool = True,
+) -> Snapshot:
+    """Measure B flocks at once: gamma_t(1..n_max), the events' distances and the env features.
+
+    One compiled call (one neighbour search per agent) gives everything a step
+    of the envs needs; the values are those of `gamma_profile`, `polarization`,
+    `min_nn_distance`, `flock_radius` and `nearest_neighbours`.
+
+    Args:
+        X: Positions, shape (B, N, 3), in m, N >= 2.
+        V: Velocities, shape (B, N, 3).
+        n_max: Largest rank of gamma_t(n), 0 <= n_max <= N - 1 (0: no gamma).
+        border: "none", "sphere", "sphere_only" or "hanisch".
+        n_neighbours: Neighbour distances and indices to return per agent,
+            0 <= n_neighbours <= N - 1.
+        count_radius: If given (m, > 0), count per agent the other agents closer
+            than it (the metric model's neighbourhood size).
+        check: Validate X and V. False skips it, for callers that pass the
+            C-contiguous finite float64 output of `flock_env.dynamics.simulate`
+            (the scalar arguments are checked either way).
+
+    Returns:
+        The Snapshot.
+    """
+    if check:
+        x, v = _as_xv(X, V)
+        if x.ndim != 3:
+            raise ValueError(f"X must have shape (B, N, 3); got {x.shape}")
+        x, v = np.ascontiguousarray(x), np.ascontiguousarray(v)
+    else:
+        x, v = X, V  # type: ignore[assignment]
+    # The scalar arguments are always checked (cheap, and the kernel trusts them).
+    n_agents = x.shape[1]
+    if n_max != 0:
+        _check_order(n_max, n_agents, "n_max")
+    if n_neighbours != 0:
+        _check_order(n_neighbours, n_agents, "n_neighbours")
+    border = _check_border(border)
+    if count_radius is not None:
+        _check_length(count_radius, "count_radius")
+    hull_d = _hull_distance(x) if border == "hanisch" and n_max > 0 else None
+    gamma, _, dist, idx, count, stats = _measure.snapshot(
+        x,
+        v,
+        _ORDERS[:n_max] if n_max <= _ORDERS.size else np.arange(1, n_max + 1, dtype=np.int64),
+        _measure.BORDER_CODES[border],
+        hull_d,
+        n_neighbours,
+        True,
+        0.0 if count_radius is None else float(count_radius),
+    )
+    return Snapshot(
+        gamma=gamma,
+        polarization=stats[:, _measure.STAT_POLARIZATION],
+        min_nn=stats[:, _measure.STAT_MIN_NN],
+        mean_nn=stats[:, _measure.STAT_MEAN_NN],
+        radius=stats[:, _measure.STAT_RADIUS],
+        mean_speed=stats[:, _measure.STAT_MEAN_SPEED],
+        nn_dist=dist,
+        nn_idx=idx,
+        count=count,
+    )
+
+
+_ORDERS = np.arange(1, 65, dtype=np.int64)
 
 
 def pairwise_distances(X: npt.ArrayLike) -> FloatArray:
@@ -401,6 +504,27 @@ def gamma_profile(
     x, v = _as_xv(X, V)
     k = _check_order(n_max, x.shape[-2], "n_max")
     return gamma(x, v, list(range(1, k + 1)), border)
+
+
+def anisotropy_axis(X: npt.ArrayLike, n: int = 1) -> FloatArray:
+    """W of gamma_t(n) with every agent a centre (border "none"), for drawing the flock's frame.
+
+    W is the unit eigenvector of the smallest eigenvalue of M (paper eq:M), so
+    ``gamma(X, V, n) == (W . unit(mean V))**2``. Its sign is arbitrary (W is an axis).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        n: Neighbour order, 1 <= n <= N - 1.
+
+    Returns:
+        Dimensionless unit vectors, shape (..., 3); NaN where M is irregular (the
+        samples `gamma` drops for that reason).
+    """
+    x = _as_points(X, min_agents=2)
+    k = _check_order(n, x.shape[-2])
+    flat = _flat(x)
+    axes = _measure.snapshot(flat, flat, np.array([k], dtype=np.int64))[1]
+    return axes[:, 0].reshape((*x.shape[:-2], 3))
 
 
 def polarization(V: npt.ArrayLike) -> FloatArray:

@@ -46,6 +46,8 @@ class Interval:
         min_nn: (B,) smallest nearest-neighbour distance in m over all the
             interval's frames (whatever `event_check` is: a measurement, not the event).
         radius: (B,) largest flock radius in m over all the interval's frames.
+        measured: Everything measured on the final state in the same compiled
+            call as gamma (`flock_env.measures.Snapshot`; gamma is its gamma).
     """
 
     X: Array
@@ -57,6 +59,7 @@ class Interval:
     breakup_frame: npt.NDArray[np.int64]
     min_nn: Array
     radius: Array
+    measured: measures.Snapshot
 
 
 EVENT_CHECKS: tuple[str, ...] = ("every-frame", "samples")
@@ -91,6 +94,8 @@ def advance_interval(
     n_frames: int | None = None,
     n_max: int = 10,
     border: str = "none",
+    n_neighbours: int = 0,
+    count_radius: float | None = None,
 ) -> Interval:
     """Simulate one interval of B flocks and measure its end.
 
@@ -108,7 +113,11 @@ def advance_interval(
         r0: (B, N) separation radius base in m; topological model only.
         n_frames: Frames in the interval; default `params.sample_every`.
         n_max: Largest neighbour rank n of gamma_t(n).
-        border: Border method of gamma: "none", "sphere" or "hanisch".
+        border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
+        n_neighbours: Neighbour distances and indices per agent to measure on
+            the final state as well (the per-agent features; 0 for none).
+        count_radius: If given (m), also count each agent's others closer than
+            it (see `flock_env.measures.snapshot`).
 
     Returns:
         The Interval.
@@ -123,17 +132,22 @@ def advance_interval(
         radius[:, :-1] = 0.0
     coll = min_nn < params.body_length  # SPEC section 5: collision
     brk = radius > params.break_radius  # SPEC section 5: breaking-up
-    gamma = measures.gamma_profile(run.X, run.V, n_max=n_max, border=border)
+    # The state comes from the kernel (checked, contiguous, finite): no re-check.
+    measured = measures.snapshot(
+        run.X, run.V, n_max, border, n_neighbours=n_neighbours, count_radius=count_radius,
+        check=False,
+    )  # fmt: skip
     return Interval(
         X=run.X,
         V=run.V,
-        gamma=gamma,
+        gamma=measured.gamma,
         collided=coll.any(axis=1),
         broke_up=brk.any(axis=1),
         collision_frame=_first_true(coll),
         breakup_frame=_first_true(brk),
         min_nn=run.min_nn.min(axis=1),
         radius=run.radius.max(axis=1),
+        measured=measured,
     )
 
 
@@ -190,7 +204,7 @@ def run_observation(
         seed_or_rng: Seed or generator of the initial states (ignored with `state`).
         heading: Fixed initial heading, (3,) or (B, 3); None draws one per flock.
         n_max: Largest neighbour rank n of gamma_t(n).
-        border: Border method of gamma: "none", "sphere" or "hanisch".
+        border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
         state: A given initial state (X, V) or (X, V, r0) instead of drawing one.
 
     Returns:

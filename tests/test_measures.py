@@ -627,8 +627,9 @@ def test_parallel_and_serial_batches_are_bit_identical():
         args = (x, v, orders, border, np.zeros(x.shape[:2]), 6, True, 3.27)
         outs = []
         for run in (_measure._snapshot_serial, _measure._snapshot_parallel):
-            res = (np.empty((9, 8)), np.empty((9, 100, 6)), np.empty((9, 100, 6), np.int64),
-                   np.zeros((9, 100), np.int64), np.zeros((9, 5)))  # fmt: skip
+            res = (np.empty((9, 8)), np.empty((9, 8, 3)), np.empty((9, 100, 6)),
+                   np.empty((9, 100, 6), np.int64), np.zeros((9, 100), np.int64),
+                   np.zeros((9, 5)))  # fmt: skip
             run(*args, *res)
             outs.append(res)
         for a, b in zip(*outs, strict=True):
@@ -640,7 +641,9 @@ def test_snapshot_count_and_stats_match_plain_numpy():
 
     x, v = reference_flocks()["ball"]
     R = 3.27
-    _, dist, idx, count, stats = _measure.snapshot(x, v, np.zeros(0, np.int64), 0, None, 3, True, R)
+    _, _, dist, idx, count, stats = _measure.snapshot(
+        x, v, np.zeros(0, np.int64), 0, None, 3, True, R
+    )
     d = np.linalg.norm(x[:, :, None] - x[:, None], axis=-1)
     np.testing.assert_array_equal(count, (d < R).sum(-1) - 1)
     others = d + np.diag(np.full(100, np.inf))
@@ -652,3 +655,18 @@ def test_snapshot_count_and_stats_match_plain_numpy():
     np.testing.assert_allclose(
         stats[:, _measure.STAT_MEAN_SPEED], np.linalg.norm(v, axis=-1).mean(-1), rtol=1e-13
     )
+
+
+def test_anisotropy_axis_gives_gamma_and_is_nan_where_m_is_irregular():
+    rng = np.random.default_rng(20)
+    x = uniform_ellipsoid(rng, (6, 80), (2.0, 1.0, 1.0))
+    v = rng.normal(size=x.shape) + E_Y
+    for n in (1, 4):
+        w = m.anisotropy_axis(x, n)
+        np.testing.assert_allclose(np.linalg.norm(w, axis=-1), 1.0, rtol=1e-14)
+        vhat = m.unit(v.mean(axis=-2))
+        np.testing.assert_allclose((w * vhat).sum(-1) ** 2, m.gamma(x, v, n), atol=1e-14)
+    # Neighbours in the x-y plane only: W = +-e_z; isotropic M = I / 3: irregular.
+    planar = pairs([E_X, E_X, E_Y, E_X, E_Y])
+    np.testing.assert_allclose(np.abs(m.anisotropy_axis(planar)), E_Z, atol=1e-14)
+    assert np.isnan(m.anisotropy_axis(pairs([E_X, E_X, E_Y, E_Y, E_Z, E_Z]))).all()

@@ -5,8 +5,11 @@ case, so the step logic exists once. The core owns only state (X, V, r0, the
 clock, the last action, the running statistics of gamma) and the env settings;
 the physics is `flock_env.dynamics` (through `flock_env.observation.advance_interval`,
 the one place where an interval is simulated and measured) and the measurements
-are `flock_env.measures`. Random numbers are drawn only at reset, each flock from
-its own `numpy.random.Generator`, which the caller (the env) owns.
+are `flock_env.measures`: one compiled `measures.snapshot` per step (or reset)
+of the m flocks gives the reward's gamma and every feature of the observation,
+which is then assembled from the stored values without measuring again.
+Random numbers are drawn only at reset, each flock from its own
+`numpy.random.Generator`, which the caller (the env) owns.
 
 Shapes: B flocks (or m <= B selected flocks), N agents, K weights (3 metric,
 4 topological). X, V (B, N, 3) in m and m per frame; r0 (B, N) in m.
@@ -67,6 +70,11 @@ class FlockBatch:
             frames (of the initial state after reset).
         radius: (B,) largest flock radius in m over the last step's frames.
         polarization: (B,) polarisation of the current state.
+        now: (B, 4) of the current state: min and mean nearest-neighbour distance
+            in m, flock radius in m, mean speed in m per frame (the features).
+        nn_dist: (B, N, k) distances in m of each agent's k nearest neighbours
+            (per-agent observations only, else k = 0); nn_first: (B, N) the index
+            of the nearest; count: (B, N) metric neighbours within R (i excluded).
     """
 
     def __init__(self, settings: EnvSettings, num_flocks: int, max_steps: int | None = None):
@@ -90,9 +98,34 @@ class FlockBatch:
         self.min_nn: FloatArray = np.zeros(B)
         self.radius: FloatArray = np.zeros(B)
         self.polarization: FloatArray = np.zeros(B)
+        self.now: FloatArray = np.zeros((B, 4))
+        # Per-agent features: neighbour distances, the nearest's index, metric count.
+        self._n_neighbours = features.n_agent_neighbours(settings) if settings.per_agent else 0
+        self._count_radius = features.agent_count_radius(settings) if settings.per_agent else None
+        self.nn_dist: FloatArray = np.zeros((B, N, self._n_neighbours))
+        self.nn_first: IntArray = np.zeros((B, N), dtype=np.int64)
+        self.count: IntArray = np.zeros((B, N), dtype=np.int64)
         # Running sum and count of the valid gamma_t(n) samples of the episode.
         self._gamma_sum: FloatArray = np.zeros((B, settings.n_profile))
         self._gamma_count: IntArray = np.zeros((B, settings.n_profile), dtype=np.int64)
+
+    def _sel(self, idx: npt.NDArray[np.intp]) -> npt.NDArray[np.intp] | slice:
+        """idx, or a slice when it is every flock in order (views, no gathers)."""
+        if idx.size == self.num_flocks and (idx.size == 1 or np.all(np.diff(idx) == 1)):
+            return slice(None)
+        return idx
+
+    def _store(self, k: npt.NDArray[np.intp] | slice, snap: measures.Snapshot) -> None:
+        """Keep the features of a fresh measurement of the flocks k."""
+        self.polarization[k] = snap.polarization
+        self.now[k, 0] = snap.min_nn
+        self.now[k, 1] = snap.mean_nn
+        self.now[k, 2] = snap.radius
+        self.now[k, 3] = snap.mean_speed
+        if self._n_neighbours:
+            self.nn_dist[k] = snap.nn_dist
+            self.nn_first[k] = snap.nn_idx[..., 0]
+            self.count[k] = snap.count
 
     # ------------------------------------------------------------------ reset
 
@@ -120,21 +153,26 @@ class FlockBatch:
             self.V[k] = state[1][0]
             if self.r0 is not None:
                 self.r0[k] = state[2][0]
-        X, V = self.X[idx], self.V[idx]
-        self.steps[idx] = 0
-        self.action[idx] = 0.0
-        self._gamma_sum[idx] = 0.0
-        self._gamma_count[idx] = 0
-        self.dropped[idx] = 0
-        self.collided[idx] = False
-        self.broke_up[idx] = False
-        self.min_nn[idx] = measures.min_nn_distance(X)
-        self.radius[idx] = measures.flock_radius(X)
-        self.polarization[idx] = measures.polarization(V)
-        g = measures.gamma_profile(X, V, self.settings.n_profile, self.settings.border)
+        k = self._sel(idx)
+        s = self.settings
+        snap = measures.snapshot(
+            self.X[k], self.V[k], s.n_profile, s.border,
+            n_neighbours=self._n_neighbours, count_radius=self._count_radius, check=False,
+        )  # fmt: skip
+        self.steps[k] = 0
+        self.action[k] = 0.0
+        self._gamma_sum[k] = 0.0
+        self._gamma_count[k] = 0
+        self.dropped[k] = 0
+        self.collided[k] = False
+        self.broke_up[k] = False
+        self.min_nn[k] = snap.min_nn
+        self.radius[k] = snap.radius
+        self._store(k, snap)
         # The initial state is not one of the episode's samples: a dropped value
         # is shown as 1/3 and not counted.
-        self.gamma[idx] = np.where(np.isfinite(g), g, ISOTROPIC)
+        g = snap.gamma
+        self.gamma[k] = np.where(np.isfinite(g), g, ISOTROPIC)
 
     # ------------------------------------------------------------------ step
 
@@ -159,39 +197,49 @@ class FlockBatch:
             StepResult for the m flocks.
         """
         s, p = self.settings, self.params
-        X, V = self.X[idx], self.V[idx]
-        r0 = None if self.r0 is None else self.r0[idx]
+        k = self._sel(idx)
+        X, V = self.X[k], self.V[k]
+        r0 = None if self.r0 is None else self.r0[k]
         if p.warmup_frames > 0:
-            first = self.steps[idx] == 0
+            first = self.steps[k] == 0
             if first.any():
+                X, V = X.copy(), V.copy()  # k may be a slice: do not write the state yet
                 run = simulate(X[first], V[first], J[first], p, p.warmup_frames,
                                r0=None if r0 is None else r0[first])  # fmt: skip
                 X[first], V[first] = run.X, run.V
-        iv = advance_interval(X, V, J, p, r0, n_max=s.n_profile, border=s.border)
-        self.X[idx], self.V[idx] = iv.X, iv.V
-        self.steps[idx] += 1
-        self.action[idx] = J
-        self.collided[idx] = iv.collided
-        self.broke_up[idx] = iv.broke_up
-        self.min_nn[idx] = iv.min_nn
-        self.radius[idx] = iv.radius
-        self.polarization[idx] = measures.polarization(iv.V)
+        iv = advance_interval(
+            X, V, J, p, r0, n_max=s.n_profile, border=s.border,
+            n_neighbours=self._n_neighbours, count_radius=self._count_radius,
+        )  # fmt: skip
+        self.X[k], self.V[k] = iv.X, iv.V
+        self.steps[k] += 1
+        self.action[k] = J
+        self.collided[k] = iv.collided
+        self.broke_up[k] = iv.broke_up
+        self.min_nn[k] = iv.min_nn
+        self.radius[k] = iv.radius
+        self._store(k, iv.measured)
 
         g = iv.gamma
         valid = np.isfinite(g)
-        count = self._gamma_count[idx]
-        running = np.divide(
-            self._gamma_sum[idx], count, out=np.full(g.shape, ISOTROPIC), where=count > 0
-        )
-        filled = np.where(valid, g, running)
-        self._gamma_sum[idx] += np.where(valid, g, 0.0)
-        self._gamma_count[idx] += valid
-        self.dropped[idx] += ~valid[:, : s.n_max]
-        self.gamma[idx] = filled
+        if valid.all():  # the common case: nothing dropped, nothing to fill
+            filled = g
+            self._gamma_sum[k] += g
+            self._gamma_count[k] += 1
+        else:
+            count = self._gamma_count[k]
+            running = np.divide(
+                self._gamma_sum[k], count, out=np.full(g.shape, ISOTROPIC), where=count > 0
+            )
+            filled = np.where(valid, g, running)
+            self._gamma_sum[k] += np.where(valid, g, 0.0)
+            self._gamma_count[k] += valid
+            self.dropped[k] += ~valid[:, : s.n_max]
+        self.gamma[k] = filled
 
         terminated = (s.check_collision & iv.collided) | (s.check_breakup & iv.broke_up)
         reward = np.where(terminated, s.termination_reward, filled[:, s.reward_n - 1])
-        truncated = self.steps[idx] >= self.max_steps
+        truncated = self.steps[k] >= self.max_steps
         return StepResult(
             reward=reward.astype(np.float64),
             terminated=np.asarray(terminated, dtype=bool),
@@ -205,10 +253,11 @@ class FlockBatch:
 
         Keys: "gamma" (m, n_max) gamma_t(n) at the end of the last step (dropped
         samples filled as in `step`, so never NaN); "collided", "broke_up" (m,)
-        bool, the event happened during the last step; "min_nn_distance" (m,) the
+        bool, the event happened during the last step (by the rule
+        params.event_check, see `advance_interval`); "min_nn_distance" (m,) the
         smallest nearest-neighbour distance in m over the last step's frames
-        (collided iff < BL); "flock_radius" (m,) the largest flock radius in m
-        over the last step's frames (broke_up iff > R_break); "polarization" (m,);
+        (with "every-frame", collided iff < BL); "flock_radius" (m,) the largest
+        flock radius in m over the last step's frames (broke_up iff > R_break); "polarization" (m,);
         "dropped" (m, n_max) int64, dropped samples of gamma_t(n) so far in the
         episode. After reset they describe the initial state.
         """
@@ -229,12 +278,14 @@ class FlockBatch:
         See `flock_env.envs.features` for the entries and their bounds.
         """
         s = self.settings
-        X, V = self.X[idx], self.V[idx]
+        k = self._sel(idx)
         if s.per_agent:
-            r0 = None if self.r0 is None else self.r0[idx]
-            return features.agent_features(s, X, V, r0)
+            r0 = None if self.r0 is None else self.r0[k]
+            return features.agent_features(
+                s, self.X[k], self.V[k], r0, self.nn_dist[k], self.nn_first[k], self.count[k]
+            )
         return features.shared_features(
-            s, X, V, self.gamma[idx], self.polarization[idx], self.steps[idx], self.action[idx]
+            s, self.gamma[k], self.polarization[k], self.now[k], self.steps[k], self.action[k]
         )
 
     def state(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray | None]:

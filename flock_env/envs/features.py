@@ -1,5 +1,10 @@
 """Observation and action spaces of the flock envs and the feature builders.
 
+The builders only assemble and scale values that the step already measured in
+its one compiled `flock_env.measures.snapshot` call (nearest-neighbour
+distances, the metric neighbour count, polarisation, radius, mean speed); no
+feature builds an N x N matrix, so N up to thousands of agents is fine.
+
 Every feature is a dimensionless float32 with finite bounds; values are clipped
 to their bounds (only reachable by flocks far outside the paper's regime, e.g.
 a broken-up flock with `check_breakup=False`).
@@ -101,6 +106,19 @@ def agent_low_high(settings: EnvSettings) -> tuple[Float32Array, Float32Array]:
     )
 
 
+def n_agent_neighbours(settings: EnvSettings) -> int:
+    """Neighbour ranks the per-agent features need: n_nn, and n_c for the topological count."""
+    p = settings.params
+    n_nn = n_nn_features(settings)
+    return max(n_nn, p.n_c) if isinstance(p, TopologicalParams) else n_nn
+
+
+def agent_count_radius(settings: EnvSettings) -> float | None:
+    """R in m for the metric neighbour count of the per-agent features (None: topological)."""
+    p = settings.params
+    return float(p.R) if isinstance(p, MetricParams) else None
+
+
 def observation_space(settings: EnvSettings) -> spaces.Box:
     """The single env's observation space (see the module docstring)."""
     low, high = agent_low_high(settings) if settings.per_agent else shared_low_high(settings)
@@ -137,21 +155,21 @@ def flock_frame(V: FloatArray) -> FloatArray:
 
 def shared_features(
     settings: EnvSettings,
-    X: FloatArray,
-    V: FloatArray,
     gamma: FloatArray,
     polarization: FloatArray,
+    now: FloatArray,
     steps: npt.NDArray[np.int64],
     action: FloatArray,
 ) -> Float32Array:
-    """The shared-J observation of m flocks.
+    """The shared-J observation of m flocks, from their stored measurements.
 
     Args:
         settings: The env settings.
-        X: (m, N, 3) positions in m.
-        V: (m, N, 3) velocities in m per frame.
         gamma: (m, n_profile) filled gamma_t(n), n = 1..n_profile.
         polarization: (m,) polarisation.
+        now: (m, 4) min and mean nearest-neighbour distance in m, flock radius in
+            m and mean speed in m per frame of the current state
+            (`flock_env.measures.Snapshot`).
         steps: (m,) steps taken in the episode.
         action: (m, K) the last action.
 
@@ -159,31 +177,41 @@ def shared_features(
         (m, 12 + K) float32, clipped to `shared_low_high`.
     """
     p = settings.params
-    m = X.shape[0]
-    g = np.full((m, N_GAMMA_OBS), ISOTROPIC)
+    m = gamma.shape[0]
+    obs = np.empty((m, 12 + settings.n_weights))
     n = min(N_GAMMA_OBS, gamma.shape[1])
-    g[:, :n] = gamma[:, :n]
-    nn = measures.nearest_neighbours(X, 1)[0][..., 0]  # (m, N) in m
-    speed = np.linalg.norm(V, axis=-1).mean(axis=-1) * p.frame_rate / p.speed
-    obs = np.concatenate(
-        [
-            g,
-            polarization[:, None],
-            (nn.min(axis=-1) / p.body_length)[:, None],
-            (nn.mean(axis=-1) / p.body_length)[:, None],
-            (measures.flock_radius(X) / p.break_radius)[:, None],
-            speed[:, None],
-            (steps / p.n_samples)[:, None],
-            action,
-        ],
-        axis=1,
-    )
-    low, high = shared_low_high(settings)
+    obs[:, :n] = gamma[:, :n]
+    obs[:, n:N_GAMMA_OBS] = ISOTROPIC
+    obs[:, 6] = polarization
+    obs[:, 7] = now[:, 0] / p.body_length
+    obs[:, 8] = now[:, 1] / p.body_length
+    obs[:, 9] = now[:, 2] / p.break_radius
+    obs[:, 10] = now[:, 3] * p.frame_rate / p.speed
+    obs[:, 11] = steps / p.n_samples
+    obs[:, 12:] = action
+    low, high = _shared_bounds(settings)
     return np.clip(obs, low, high).astype(np.float32)
 
 
+_BOUNDS: dict[tuple[int, bool], tuple[Float32Array, Float32Array]] = {}
+
+
+def _shared_bounds(settings: EnvSettings) -> tuple[Float32Array, Float32Array]:
+    """`shared_low_high`, built once per K (the bounds depend on nothing else)."""
+    key = (settings.n_weights, False)
+    if key not in _BOUNDS:
+        _BOUNDS[key] = shared_low_high(settings)
+    return _BOUNDS[key]
+
+
 def agent_features(
-    settings: EnvSettings, X: FloatArray, V: FloatArray, r0: FloatArray | None
+    settings: EnvSettings,
+    X: FloatArray,
+    V: FloatArray,
+    r0: FloatArray | None,
+    nn_dist: FloatArray,
+    nn_first: npt.NDArray[np.int64],
+    count_R: npt.NDArray[np.int64],
 ) -> Float32Array:
     """The per-agent observation of m flocks.
 
@@ -192,6 +220,10 @@ def agent_features(
         X: (m, N, 3) positions in m.
         V: (m, N, 3) velocities in m per frame.
         r0: (m, N) separation radius base in m (topological), else None.
+        nn_dist: (m, N, n_agent_neighbours) distances in m to the n-th nearest
+            neighbours of the same state (`flock_env.measures.snapshot`).
+        nn_first: (m, N) index of each agent's nearest neighbour.
+        count_R: (m, N) metric model: other agents closer than R (else unused).
 
     Returns:
         (m, N, 11 + n_nn) float32, clipped to `agent_low_high`.
@@ -204,19 +236,15 @@ def agent_features(
 
     rel = in_frame(X - X.mean(axis=-2, keepdims=True)) / p.break_radius
     n_nn = n_nn_features(settings)
+    dist = nn_dist
     if isinstance(p, TopologicalParams):
-        n_dist = max(n_nn, p.n_c)
-        dist, idx = measures.nearest_neighbours(X, n_dist)
         ranks = np.arange(1, p.n_c + 1) ** (1.0 / 3.0)
         assert r0 is not None
         inside = dist[..., : p.n_c] < np.abs(r0)[..., None] * ranks  # R_n^(i) of SPEC 3
         count = inside.sum(axis=-1) / p.n_c
     else:
-        assert isinstance(p, MetricParams)
-        dist, idx = measures.nearest_neighbours(X, n_nn)
-        within = measures.pairwise_distances(X) < p.R
-        count = (within.sum(axis=-1) - 1) / (p.n_agents - 1)  # i itself excluded
-    nearest = np.take_along_axis(X, idx[..., :1], axis=-2)
+        count = count_R / (p.n_agents - 1)  # i itself excluded
+    nearest = np.take_along_axis(X, nn_first[..., None], axis=-2)
     u_nn = in_frame(measures.unit(nearest - X))
     speed = np.linalg.norm(V, axis=-1) * p.frame_rate / p.speed
     obs = np.concatenate(

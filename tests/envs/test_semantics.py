@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -241,19 +242,20 @@ def test_reward_n_and_border_choose_the_measurement() -> None:
 
 def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch) -> None:
     """A NaN sample gets the mean of the episode's earlier valid samples (1/3 if none)."""
-    real = measures.gamma_profile
+    real = measures.snapshot
     drop_at = {1, 3, 4}  # step numbers whose gamma_t(1) is dropped
     calls = {"n": -1}  # the reset's measurement is call 0
 
-    def fake(X: np.ndarray, V: np.ndarray, n_max: int = 10, border: str = "none") -> np.ndarray:
-        out = real(X, V, n_max, border)
+    def fake(*args: Any, **kwargs: Any) -> measures.Snapshot:
+        out = real(*args, **kwargs)
         calls["n"] += 1
         if calls["n"] in drop_at:
-            out = out.copy()
-            out[..., 0] = np.nan
+            g = out.gamma.copy()
+            g[..., 0] = np.nan
+            out = dataclasses.replace(out, gamma=g)
         return out
 
-    monkeypatch.setattr(measures, "gamma_profile", fake)
+    monkeypatch.setattr(measures, "snapshot", fake)
     env = gym.make("Flock-Metric-v0")
     obs, _ = env.reset(seed=0)
     rewards, raw = [], []
