@@ -440,9 +440,20 @@ def _sphere_batch(X: np.ndarray, out: np.ndarray) -> None:
         _sphere_mask(X[b], out[b])
 
 
+PARALLEL_MIN_FLOCKS: int = 64
+"""Batches of at least this many flocks are measured by a prange over flocks.
+
+Smaller ones are measured on one thread: the measurement costs 5-20% of the
+frames before it, so splitting it gains little on a quiet machine, while with
+other processes on the cores a parallel region waits for its descheduled
+thread (measured at B = 16 under load 11 on 2 cores: 3-4 ms serial against
+12-22 ms with two threads).
+"""
+
+
 def _parallel(B: int) -> bool:
-    """A prange over flocks only pays with several flocks and threads."""
-    return B >= 2 and numba.get_num_threads() >= 2
+    """A prange over flocks only for large batches (see PARALLEL_MIN_FLOCKS) and >= 2 threads."""
+    return B >= PARALLEL_MIN_FLOCKS and numba.get_num_threads() >= 2
 
 
 def snapshot(
@@ -483,8 +494,14 @@ def snapshot(
     count_R = np.zeros((B, N), dtype=np.int64)
     stats = np.zeros((B, N_STATS))
     hull = np.zeros((B, N)) if hull_d is None else hull_d
-    run = _snapshot_parallel if _parallel(B) else _snapshot_serial
-    run(X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats)
+    args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats)
+    if _parallel(B):
+        # Chunks of one flock handed out dynamically: a thread descheduled by
+        # another process delays one flock, not a static half of the batch.
+        with numba.parallel_chunksize(1):
+            _snapshot_parallel(*args)
+    else:
+        _snapshot_serial(*args)
     return gamma, axes, dist, idx, count_R, stats
 
 

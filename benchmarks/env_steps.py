@@ -1,0 +1,128 @@
+"""Env steps per second against the kernel's own rate for the same flocks (the env overhead).
+
+Prints, for `Flock-Metric-v0` (or --env):
+  * single env: `gym.make(id)` steps/s, Case 3 weights, autoreset by hand;
+  * vector env: `gym.make_vec(id, num_envs=B, vectorization_mode="vector_entry_point")`
+    env-steps/s (B sub-env steps per call);
+  * the kernel's own rate for the same flocks: `dynamics.simulate` of one step's
+    frames (sample_every = 20) for B = 1 and B flocks, alone and followed by the
+    step's compiled measurement (`measures.snapshot`, the ranks the env measures),
+    as steps/s; the ratio env / kernel is the share of the time spent in
+    the kernels (1.0 = no overhead).
+The load average is printed before and after; every rate is the best of
+--repeats blocks (the least disturbed by other processes on the machine).
+
+    .venv/bin/python -m benchmarks.env_steps [--env Flock-Metric-v0] [--num-envs 16]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+import flock_env  # noqa: F401  (registers the ids)
+from flock_env import measures
+from flock_env.dynamics import simulate
+
+CASE3 = {3: [0.190, 0.895, 1.0], 4: [0.3, 0.9, 1.0, 0.1]}
+
+
+def best_rate(block: Callable[[], int], repeats: int) -> float:
+    """Best over `repeats` calls of block() (which returns its work count) of work per second."""
+    block()  # compile and warm up
+    best = 0.0
+    for _ in range(repeats):
+        t = time.perf_counter()
+        n = block()
+        best = max(best, n / (time.perf_counter() - t))
+    return best
+
+
+def single_env_rate(env_id: str, steps: int, repeats: int) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    a = np.asarray(CASE3[env.action_space.shape[-1]], dtype=np.float32)
+    a = np.broadcast_to(a, env.action_space.shape).copy()
+
+    def block() -> int:
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+        return steps
+
+    return best_rate(block, repeats)
+
+
+def vector_env_rate(env_id: str, num_envs: int, steps: int, repeats: int) -> float:
+    env = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    k = env.single_action_space.shape[-1]
+    a = np.broadcast_to(np.asarray(CASE3[k], dtype=np.float32), env.action_space.shape).copy()
+
+    def block() -> int:
+        for _ in range(steps):
+            env.step(a)
+        return steps * num_envs
+
+    return best_rate(block, repeats)
+
+
+def kernel_rates(env_id: str, num_flocks: int, steps: int, repeats: int) -> tuple[float, float]:
+    """(frames only, frames + measurement) in flock-steps/s for the env's own flocks."""
+    env = gym.make_vec(env_id, num_envs=num_flocks, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    base = env.unwrapped
+    core, p, s = base._core, base.params, base.settings
+    X, V = core.X.copy(), core.V.copy()
+    r0 = None if core.r0 is None else core.r0.copy()
+    J = np.tile(np.asarray(CASE3[s.n_weights]), (num_flocks, 1))
+    if s.per_agent:
+        J = np.broadcast_to(J[:, None, :], (num_flocks, p.n_agents, s.n_weights)).copy()
+    n_nb = core._n_neighbours
+
+    def frames() -> int:
+        for _ in range(steps):
+            simulate(X, V, J, p, p.sample_every, r0=r0)
+        return steps * num_flocks
+
+    def frames_and_measure() -> int:
+        for _ in range(steps):
+            run = simulate(X, V, J, p, p.sample_every, r0=r0)
+            measures.snapshot(run.X, run.V, s.n_profile, s.border, n_neighbours=n_nb,
+                              count_radius=core._count_radius, check=False)  # fmt: skip
+        return steps * num_flocks
+
+    return best_rate(frames, repeats), best_rate(frames_and_measure, repeats)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--env", default="Flock-Metric-v0")
+    parser.add_argument("--num-envs", type=int, default=16)
+    parser.add_argument("--steps", type=int, default=200, help="env steps per timed block")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    B, st, rep = args.num_envs, args.steps, args.repeats
+    single = single_env_rate(args.env, st, rep)
+    k1_frames, k1_all = kernel_rates(args.env, 1, st, rep)
+    vec = vector_env_rate(args.env, B, max(st // B, 10), rep)
+    kb_frames, kb_all = kernel_rates(args.env, B, max(st // B, 10), rep)
+    print(f"{args.env}, sample_every frames per step")
+    print(f"{'':32s}{'steps/s':>10s}{'kernel frames':>15s}{'+ measure':>11s}{'env/kernel':>12s}")
+    print(f"{'single env':32s}{single:10.0f}{k1_frames:15.0f}{k1_all:11.0f}{single / k1_all:12.2f}")
+    name = f"make_vec {B} envs (env-steps/s)"
+    print(f"{name:32s}{vec:10.0f}{kb_frames:15.0f}{kb_all:11.0f}{vec / kb_all:12.2f}")
+    m1, mb = k1_frames / k1_all - 1.0, kb_frames / kb_all - 1.0
+    print(f"measurement time / frames time: B=1 {m1:.3f}, B={B} {mb:.3f}")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
