@@ -80,7 +80,9 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     seed gives the same value). A dropped sample (M irregular, SPEC section 6; the
     paper drops it from the mean) is rewarded with the mean of the episode's
     earlier valid samples (1/3 if none), so the mean reward stays as close as
-    possible to the paper's gamma, and counted in info["dropped"].
+    possible to the paper's gamma, and counted in info["dropped"]. (A flock of
+    N = 2 has only 2 neighbour directions, fewer than the 3 a regular M needs:
+    every sample is dropped and rewarded 1/3.)
     A terminated step is rewarded `termination_reward` instead, by default
     -T = -80: a terminated episode then returns at most (k - 1) - 80 < 0 after k
     steps, below every completed episode (whose return is in [0, 80]).
@@ -110,7 +112,11 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     ids) with:
 
     - `reward_n=1`: rank n of the reward gamma_t(n).
-    - `n_max=10`: info["gamma"] holds gamma_t(n) for n = 1..n_max.
+    - `n_max=None`: info["gamma"] holds gamma_t(n) for n = 1..n_max; None means
+      min(10, N - 1), so small flocks (n_agents = 2 or 3) need no other
+      argument. An explicit n_max or reward_n above N - 1 raises ValueError
+      naming n_agents; so does, topological, n_agents <= n_c when n_c is the
+      default ("n_agents = 4 is too small for ... n_c = 6 ...; pass n_c <= 3").
     - `border="none"`: "none", "sphere" or "hanisch" (SPEC section 6).
     - `check_collision=True`, `check_breakup=True`: which events terminate.
     - `termination_reward=None`: reward of a terminated step; None is -n_samples.
@@ -142,7 +148,7 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         *,
         per_agent: bool = False,
         reward_n: int = 1,
-        n_max: int = 10,
+        n_max: int | None = None,
         border: str = "none",
         check_collision: bool = True,
         check_breakup: bool = True,

@@ -32,6 +32,9 @@ MODELS: dict[str, type[MetricParams] | type[TopologicalParams]] = {
 N_GAMMA_OBS: int = 6
 """gamma_t(n) for n = 1..N_GAMMA_OBS enters the shared-J observation."""
 
+DEFAULT_N_MAX: int = 10
+"""info["gamma"] holds gamma_t(n) for n = 1..10 by default (fewer if N - 1 < 10)."""
+
 ISOTROPIC: float = 1.0 / 3.0
 """gamma of isotropic neighbour directions; the fill value before any valid sample."""
 
@@ -97,6 +100,35 @@ class EnvSettings:
         return min(max(self.n_max, self.reward_n, N_GAMMA_OBS), self.params.n_agents - 1)
 
 
+def _check_rank(value: object, name: str, n_agents: int) -> int:
+    """A neighbour rank in [1, n_agents - 1]; a too large one names n_agents too."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if int(value) > n_agents - 1 >= 1:
+        raise ValueError(
+            f"{name} = {value} needs n_agents >= {int(value) + 1}, got n_agents = {n_agents}; "
+            f"pass {name} <= {n_agents - 1}"
+        )
+    return check_int(value, name, 1, n_agents - 1)
+
+
+def _check_small_flock(params: Params, overrides: Mapping[str, Any]) -> None:
+    """Name n_agents when it is too small for a default the user did not set (n_c)."""
+    n_agents = overrides.get("n_agents")
+    if (
+        isinstance(params, TopologicalParams)
+        and "n_c" not in overrides
+        and isinstance(n_agents, int | np.integer)
+        and not isinstance(n_agents, bool)
+        and 2 <= n_agents <= params.n_c
+    ):
+        raise ValueError(
+            f"n_agents = {n_agents} is too small for the topological model's n_c = "
+            f"{params.n_c} neighbours (needs n_agents >= {params.n_c + 1}); "
+            f"pass n_c <= {int(n_agents) - 1}"
+        )
+
+
 def check_int(value: object, name: str, low: int, high: int) -> int:
     """Return value as int, or raise ValueError naming it unless it is an int in [low, high]."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
@@ -118,7 +150,7 @@ def make_settings(
     params: FlockParams | None = None,
     per_agent: bool = False,
     reward_n: int = 1,
-    n_max: int = 10,
+    n_max: int | None = None,
     border: str = "none",
     check_collision: bool = True,
     check_breakup: bool = True,
@@ -133,7 +165,9 @@ def make_settings(
             paper's defaults (Table 1 or Table 5).
         per_agent: Per-agent weights J^(i) instead of one shared J.
         reward_n: Rank n of the reward gamma_t(n), 1 <= reward_n <= N - 1.
-        n_max: Ranks n = 1..n_max reported in info["gamma"], 1 <= n_max <= N - 1.
+        n_max: Ranks n = 1..n_max reported in info["gamma"], 1 <= n_max <= N - 1;
+            None means min(DEFAULT_N_MAX, N - 1), so a small flock (n_agents = 2
+            or 3) works without it.
         border: "none", "sphere" or "hanisch".
         check_collision: Terminate on a collision.
         check_breakup: Terminate on a breaking-up.
@@ -165,11 +199,13 @@ def make_settings(
                 f"unknown keyword argument(s) {unknown}: neither an env argument "
                 f"{list(ENV_KWARGS)} nor a {cls.__name__} field {sorted(names)}"
             )
+        _check_small_flock(params, overrides)
         params = params.replace(**overrides)
     assert isinstance(params, MetricParams | TopologicalParams)
     n_agents = params.n_agents
-    reward_n = check_int(reward_n, "reward_n", 1, n_agents - 1)
-    n_max = check_int(n_max, "n_max", 1, n_agents - 1)
+    reward_n = _check_rank(reward_n, "reward_n", n_agents)
+    n_max = min(DEFAULT_N_MAX, n_agents - 1) if n_max is None else n_max
+    n_max = _check_rank(n_max, "n_max", n_agents)
     if not isinstance(border, str) or border not in measures.BORDERS:
         raise ValueError(f"border must be one of {measures.BORDERS}, got {border!r}")
     if termination_reward is None:

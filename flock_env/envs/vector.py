@@ -70,7 +70,7 @@ class FlockVectorEnv(VectorEnv[ObsType, ActType, np.ndarray]):
         max_episode_steps: int | None = None,
         per_agent: bool = False,
         reward_n: int = 1,
-        n_max: int = 10,
+        n_max: int | None = None,
         border: str = "none",
         check_collision: bool = True,
         check_breakup: bool = True,

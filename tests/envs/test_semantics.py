@@ -270,3 +270,45 @@ def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch)
     assert rewards[0] == pytest.approx(1.0 / 3.0)  # no valid sample yet
     assert rewards[2] == pytest.approx(raw[1])  # the mean of the one valid sample
     assert rewards[3] == pytest.approx(raw[1])
+
+
+@pytest.mark.parametrize("env_id", ["Flock-Metric-v0", "Flock-Metric-PerAgent-v0"])
+@pytest.mark.parametrize("n_agents", [2, 3])
+def test_small_flocks_work_with_the_default_n_max(env_id: str, n_agents: int) -> None:
+    # n_max defaults to min(10, N - 1): no argument the user did not set can fail.
+    env = gym.make(env_id, n_agents=n_agents, check_collision=False, check_breakup=False)
+    obs, info = env.reset(seed=1)
+    assert info["gamma"].shape == (n_agents - 1,)
+    for _ in range(3):
+        obs, reward, _, _, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+    if n_agents == 2:  # 2 directions < 3: every sample dropped, shown and rewarded 1/3
+        assert reward == pytest.approx(1.0 / 3.0) and info["dropped"][0] == 3
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
+                       n_agents=n_agents)  # fmt: skip
+    vec.reset(seed=0)
+    vec.step(vec.action_space.sample())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (
+            {"n_agents": 2, "n_max": 10},
+            r"n_max = 10 needs n_agents >= 11, got n_agents = 2; "
+            r"pass n_max <= 1",
+        ),
+        ({"n_agents": 3, "reward_n": 3}, r"reward_n = 3 needs n_agents >= 4.*reward_n <= 2"),
+    ],
+)
+def test_a_rank_too_large_for_the_flock_names_n_agents(kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        gym.make("Flock-Metric-v0", **kwargs)
+
+
+def test_topological_flock_smaller_than_the_default_n_c_names_n_agents() -> None:
+    with pytest.raises(ValueError, match=r"n_agents = 4 is too small .* n_c = 6 .* pass n_c <= 3"):
+        gym.make("Flock-Topological-v0", n_agents=4)
+    env = gym.make("Flock-Topological-v0", n_agents=4, n_c=3)
+    env.reset(seed=0)
+    assert np.isfinite(env.step(env.action_space.sample())[1])
