@@ -62,6 +62,15 @@ class Interval:
     measured: measures.Snapshot
 
 
+DEFAULT_N_MAX: int = 10
+"""gamma_t(n) is measured for n = 1..10 by default (fewer if the flock has fewer others)."""
+
+
+def default_n_max(n_agents: int) -> int:
+    """min(DEFAULT_N_MAX, N - 1): the default largest rank, possible for every N >= 2."""
+    return min(DEFAULT_N_MAX, n_agents - 1)
+
+
 EVENT_CHECKS: tuple[str, ...] = ("every-frame", "samples")
 """When collisions and breaking-up are checked (FlockParams.event_check)."""
 
@@ -92,7 +101,7 @@ def advance_interval(
     r0: npt.ArrayLike | None = None,
     *,
     n_frames: int | None = None,
-    n_max: int = 10,
+    n_max: int | None = None,
     border: str = "none",
     n_neighbours: int = 0,
     count_radius: float | None = None,
@@ -112,7 +121,8 @@ def advance_interval(
         params: The model's parameters.
         r0: (B, N) separation radius base in m; topological model only.
         n_frames: Frames in the interval; default `params.sample_every`.
-        n_max: Largest neighbour rank n of gamma_t(n).
+        n_max: Largest neighbour rank n of gamma_t(n); None means
+            min(DEFAULT_N_MAX, N - 1).
         border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
         n_neighbours: Neighbour distances and indices per agent to measure on
             the final state as well (the per-agent features; 0 for none).
@@ -123,6 +133,7 @@ def advance_interval(
         The Interval.
     """
     frames = params.sample_every if n_frames is None else n_frames
+    n_max = default_n_max(params.n_agents) if n_max is None else n_max
     run = simulate(X, V, J, params, frames, r0=r0)
     min_nn, radius = run.min_nn, run.radius  # (B, frames), the state after each frame
     if event_check(params) == "samples":
@@ -191,7 +202,7 @@ def run_observation(
     seed_or_rng: int | np.random.Generator | None,
     *,
     heading: npt.ArrayLike | None = None,
-    n_max: int = 10,
+    n_max: int | None = None,
     border: str = "none",
     state: tuple[Array, ...] | None = None,
 ) -> Observation:
@@ -203,7 +214,8 @@ def run_observation(
         n_flocks: B.
         seed_or_rng: Seed or generator of the initial states (ignored with `state`).
         heading: Fixed initial heading, (3,) or (B, 3); None draws one per flock.
-        n_max: Largest neighbour rank n of gamma_t(n).
+        n_max: Largest neighbour rank n of gamma_t(n); None means
+            min(DEFAULT_N_MAX, N - 1).
         border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
         state: A given initial state (X, V) or (X, V, r0) instead of drawing one.
 
@@ -223,6 +235,7 @@ def run_observation(
         run = simulate(X, V, Jb, params, params.warmup_frames, r0=r0)
         X, V = run.X, run.V
     T, every = params.n_samples, params.sample_every
+    n_max = default_n_max(params.n_agents) if n_max is None else n_max
     gamma_t = np.empty((B, T, n_max))
     collision = np.full(B, -1, dtype=np.int64)
     breakup = np.full(B, -1, dtype=np.int64)

@@ -177,3 +177,14 @@ def test_unknown_event_check_raises() -> None:
     X, V = initial_state(MetricParams(n_agents=10), 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="event_check"):
         advance_interval(X, V, np.ones((1, 3)), p, n_max=1)
+
+
+@pytest.mark.parametrize("n_agents", [2, 3])
+def test_small_flocks_observe_with_the_default_n_max(n_agents: int) -> None:
+    p = MetricParams(n_agents=n_agents, **SHORT)
+    obs = run_observation(p, (0.0, 1.0, 0.0), 2, 0)
+    assert obs.gamma.shape == (2, n_agents - 1)  # min(10, N - 1) ranks
+    if n_agents == 2:  # 2 directions < 3: every sample dropped
+        np.testing.assert_array_equal(obs.dropped, SHORT["n_samples"])
+    with pytest.raises(ValueError, match="n_max"):
+        run_observation(p, (0.0, 1.0, 0.0), 2, 0, n_max=n_agents)

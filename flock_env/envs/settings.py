@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flock_env import measures
+from flock_env.observation import default_n_max
 from flock_env.params import FlockParams, MetricParams, TopologicalParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -31,9 +32,6 @@ MODELS: dict[str, type[MetricParams] | type[TopologicalParams]] = {
 
 N_GAMMA_OBS: int = 6
 """gamma_t(n) for n = 1..N_GAMMA_OBS enters the shared-J observation."""
-
-DEFAULT_N_MAX: int = 10
-"""info["gamma"] holds gamma_t(n) for n = 1..10 by default (fewer if N - 1 < 10)."""
 
 ISOTROPIC: float = 1.0 / 3.0
 """gamma of isotropic neighbour directions; the fill value before any valid sample."""
@@ -166,7 +164,7 @@ def make_settings(
         per_agent: Per-agent weights J^(i) instead of one shared J.
         reward_n: Rank n of the reward gamma_t(n), 1 <= reward_n <= N - 1.
         n_max: Ranks n = 1..n_max reported in info["gamma"], 1 <= n_max <= N - 1;
-            None means min(DEFAULT_N_MAX, N - 1), so a small flock (n_agents = 2
+            None means min(10, N - 1) (`observation.default_n_max`), so a small flock (n_agents = 2
             or 3) works without it.
         border: "none", "sphere" or "hanisch".
         check_collision: Terminate on a collision.
@@ -204,7 +202,7 @@ def make_settings(
     assert isinstance(params, MetricParams | TopologicalParams)
     n_agents = params.n_agents
     reward_n = _check_rank(reward_n, "reward_n", n_agents)
-    n_max = min(DEFAULT_N_MAX, n_agents - 1) if n_max is None else n_max
+    n_max = default_n_max(n_agents) if n_max is None else n_max
     n_max = _check_rank(n_max, "n_max", n_agents)
     if not isinstance(border, str) or border not in measures.BORDERS:
         raise ValueError(f"border must be one of {measures.BORDERS}, got {border!r}")
