@@ -24,6 +24,7 @@ import itertools
 import math
 import multiprocessing
 import os
+import socket
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -291,6 +292,7 @@ class RayBackend:
             ) from exc
         self._ray = ray
         if not ray.is_initialized():
+            check_ray_address(address)
             init_kwargs.setdefault("include_dashboard", False)
             init_kwargs.setdefault("log_to_driver", False)
             ray.init(address=address, **init_kwargs)
@@ -313,6 +315,44 @@ class RayBackend:
 
     def close(self) -> None:
         """Leave Ray running: other objects of this process may use it (ray.shutdown() ends it)."""
+
+
+#: Seconds to wait for a TCP connection to a Ray head before giving up.
+RAY_CONNECT_TIMEOUT = 10.0
+
+
+def check_ray_address(address: str | None, timeout: float = RAY_CONNECT_TIMEOUT) -> None:
+    """Fail fast on a Ray address that nothing listens on.
+
+    `ray.init(address="host:port")` retries the GCS for minutes when nothing
+    answers; a TCP connection attempt answers within `timeout` seconds.
+    None (start a local Ray) and "auto" (Ray's own lookup, which fails at
+    once without a cluster) are not checked.
+
+    Args:
+        address: "host:port", "ray://host:port", "auto" or None.
+        timeout: Seconds for the connection attempt.
+
+    Raises:
+        ConnectionError: If nothing accepts a connection at host:port.
+        ValueError: If the address is not of one of these forms.
+    """
+    if address is None or address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(
+            f"Ray address must look like HOST:PORT or ray://HOST:PORT, got {address!r}"
+        )
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConnectionError(
+            f"cannot reach a Ray cluster at {address} ({exc.strerror or exc}); start one with "
+            "`ray start --head --port=6379` and pass --ray-address HEAD_IP:6379"
+        ) from None
 
 
 def make_backend(

@@ -25,6 +25,15 @@ Contract:
   `load_state_dict(state)` on an optimiser built with the same name, dim,
   bounds, seed and hyperparameters restores it exactly: subsequent asks are
   identical. `Optimizer.from_state_dict(state)` builds and loads in one go.
+- `tell_truncated(candidates, results)` reports only the first rows of the
+  pending ask, when the budget cannot pay for the whole batch (the driver's
+  last batch). The counters and the incumbent see them; the algorithm's
+  update does not (a partial generation would bias it), and the optimiser
+  stops: `stop()` returns {"truncated": rows told}.
+- `recommend()` is the incumbent: the best feasible candidate told, by the
+  fitness of its evaluation (every ask of a run draws fresh trial seeds); the
+  least violating candidate when nothing feasible was told. A subclass may
+  override it only with a candidate it has evaluated.
 """
 
 from __future__ import annotations
@@ -118,6 +127,7 @@ class Optimizer(ABC):
         self._best_any_x: npt.NDArray[np.float64] | None = None
         self._best_any_result: EvalResult | None = None
         self._pending: npt.NDArray[np.float64] | None = None
+        self._truncated: int | None = None  # rows of a truncated last batch
         self._hyperparameters: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ public
@@ -196,15 +206,54 @@ class Optimizer(ABC):
             )
         if not np.array_equal(C, self._pending):
             raise ValueError("candidates differ from those returned by the last ask()")
+        results = self._check_results(C, results)
+        # Bookkeeping first, so that _tell sees counters that include this batch.
+        self._pending = None
+        self.n_tells += 1
+        self._count(C, results)
+        self._tell(C.copy(), results)
+
+    def tell_truncated(self, candidates: npt.ArrayLike, results: Sequence[EvalResult]) -> None:
+        """Report the first rows of the last ask, the only ones the budget paid for.
+
+        The evaluations count (episodes, evaluations, incumbent) but the
+        algorithm is not updated, and the optimiser stops afterwards
+        (`stop()` == {"truncated": rows}). The driver calls it for the last
+        batch of a run whose budget cannot pay for the whole ask.
+
+        Args:
+            candidates: (k, d), the first k rows of the last ask, 1 <= k <= n.
+            results: k EvalResults.
+
+        Raises:
+            RuntimeError: If there is no pending ask.
+            ValueError: If the rows are not a leading part of the last ask.
+        """
+        if self._pending is None:
+            raise RuntimeError(f"{self.name}: tell_truncated() without a pending ask()")
+        C = np.asarray(candidates, dtype=np.float64)
+        k = C.shape[0] if C.ndim == 2 else -1
+        if not 1 <= k <= self._pending.shape[0] or not np.array_equal(C, self._pending[:k]):
+            raise ValueError("tell_truncated needs the first k >= 1 rows of the last ask()")
+        results = self._check_results(C, results)
+        self._pending = None
+        self.n_tells += 1
+        self._count(C, results)
+        self._truncated = k
+
+    def _check_results(
+        self, C: npt.NDArray[np.float64], results: Sequence[EvalResult]
+    ) -> list[EvalResult]:
         results = list(results)
         if len(results) != C.shape[0]:
             raise ValueError(f"got {len(results)} results for {C.shape[0]} candidates")
         for i, r in enumerate(results):
             if not isinstance(r, EvalResult):
                 raise ValueError(f"results[{i}] is {type(r).__name__}, not an EvalResult")
-        # Bookkeeping first, so that _tell sees counters that include this batch.
-        self._pending = None
-        self.n_tells += 1
+        return results
+
+    def _count(self, C: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
+        """Counters and incumbents of told rows (C (n, d), n results)."""
         self.evaluations += len(results)
         for x, r in zip(C, results, strict=True):
             self.episodes += r.episodes
@@ -215,20 +264,22 @@ class Optimizer(ABC):
                 self._best_any_result.fitness,
             ):
                 self._best_any_x, self._best_any_result = x.copy(), r
-        self._tell(C.copy(), results)
 
     def stop(self) -> dict[str, Any]:
         """Termination criteria met so far; empty means go on."""
+        if self._truncated is not None:
+            return {"truncated": self._truncated}
         return dict(self._stop())
 
     def recommend(self) -> npt.NDArray[np.float64]:
         """The optimiser's current estimate of the maximiser.
 
         Returns:
-            (d,) float64 inside the bounds. The default is the best feasible
-            candidate told so far, else the candidate with the fewest violated
-            trials (then highest fitness); subclasses may override (CMA-ES
-            returns its distribution mean, the GA its population's elite).
+            (d,) float64 inside the bounds: the best feasible candidate told
+            so far (the incumbent), else the candidate with the fewest
+            violated trials (then highest fitness). Every optimiser of the
+            suite keeps this rule, so a recommendation is always a candidate
+            the run evaluated.
 
         Raises:
             RuntimeError: If nothing has been told yet and the subclass has no
@@ -254,6 +305,7 @@ class Optimizer(ABC):
             "evaluations": self.evaluations,
             "episodes": self.episodes,
             "pending": None if self._pending is None else self._pending.tolist(),
+            "truncated": self._truncated,
             "best_x": None if self.best_x is None else self.best_x.tolist(),
             "best_result": None if self.best_result is None else self.best_result.to_dict(),
             "best_any_x": None if self._best_any_x is None else self._best_any_x.tolist(),
@@ -290,6 +342,8 @@ class Optimizer(ABC):
         self.episodes = int(state["episodes"])
         p = state["pending"]
         self._pending = None if p is None else np.asarray(p, dtype=np.float64)
+        t = state.get("truncated")  # absent in states written before truncation existed
+        self._truncated = None if t is None else int(t)
         self.best_x = _opt_array(state["best_x"])
         self.best_result = _opt_result(state["best_result"])
         self._best_any_x = _opt_array(state["best_any_x"])

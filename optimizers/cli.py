@@ -40,16 +40,21 @@ its `func` default to a callable(args) -> exit code. A later module (e.g.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
 import json
 import math
+import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from flock_env.measures import BORDERS
 
 #: "module:function" adders of the subcommands, in the order of `flock-opt --help`.
 SUBCOMMANDS: list[str] = [
@@ -88,15 +93,18 @@ def _key_values(items: Sequence[str] | None, what: str) -> dict[str, Any]:
 
 
 def _weights(text: str) -> list[float]:
-    """Parse "a,b,c[,d]" into finite non-negative floats (argparse type)."""
+    """Parse "a,b,c[,d]" into floats in [0, 1], the env's action space (argparse type)."""
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"weights must be comma-separated numbers like 0.19,0.895,1, got {text!r}"
         ) from None
-    if not values or not all(math.isfinite(v) and v >= 0 for v in values):
-        raise argparse.ArgumentTypeError(f"weights must be finite numbers >= 0, got {text!r}")
+    if not values or not all(math.isfinite(v) and 0.0 <= v <= 1.0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"weights must be numbers in [0, 1] (the env's action space; only their "
+            f"ratios matter, so divide by the largest), got {text!r}"
+        )
     return values
 
 
@@ -129,13 +137,42 @@ def _optimizer_names() -> list[str]:
     return names
 
 
-def _progress_bar(total: int | None, quiet: bool, desc: str) -> Any:
-    """A tqdm bar on stderr (None when quiet or stderr is not a terminal)."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
+def _check_backend(args: argparse.Namespace) -> None:
+    """--ray-address only means something with --backend ray."""
+    if getattr(args, "ray_address", None) and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
 
-    return tqdm(total=total, unit="ep", desc=desc, file=sys.stderr, dynamic_ncols=True)
+
+@contextlib.contextmanager
+def _cleanup_on_error(path: Path) -> Iterator[None]:
+    """Remove the directories a failed command created that hold nothing but .lock.
+
+    A usage error found after `--out` was created (and locked) must not leave
+    an empty run directory behind that the next attempt refuses.
+    """
+    path = path.absolute()
+    created = [p for p in (path, *path.parents) if not p.exists()]
+    try:
+        yield
+    except BaseException:
+        for p in created:  # deepest first
+            try:
+                if p.is_dir() and {c.name for c in p.iterdir()} <= {".lock"}:
+                    (p / ".lock").unlink(missing_ok=True)
+                    p.rmdir()
+            except OSError:
+                break
+        raise
+
+
+def _writable_dir(path: Path, what: str) -> None:
+    """Create `path` (and its parents) or raise a one-line UsageError."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"{what} {path}: cannot create it ({exc.strerror or exc})") from None
+    if not path.is_dir() or not os.access(path, os.W_OK | os.X_OK):
+        raise UsageError(f"{what} {path}: not a writable directory")
 
 
 # --------------------------------------------------------------------- optimize
@@ -206,6 +243,10 @@ def _resolve_config(args: argparse.Namespace, rundir: Any) -> dict[str, Any]:
         "hyperparameters": _key_values(args.hp, "--hp") if args.hp else None,
         "env_kwargs": _key_values(args.env_kwarg, "--env-kwarg") if args.env_kwarg else None,
     }
+    if args.resume and not rundir.exists():
+        raise UsageError(
+            f"--resume: {rundir.path} holds no run (no config.json); drop --resume to start one"
+        )
     if rundir.exists():
         if not args.resume:
             raise UsageError(
@@ -228,6 +269,12 @@ def _resolve_config(args: argparse.Namespace, rundir: Any) -> dict[str, Any]:
     for name in ("budget_episodes", "trials", "heldout_trials"):
         _positive("--" + name.replace("_", "-"), given[name])
     _positive("--seed", args.seed, 0)
+    trials = 8 if args.trials is None else args.trials
+    if args.budget_episodes is not None and args.budget_episodes < trials:
+        raise UsageError(
+            f"--budget-episodes {args.budget_episodes} cannot pay for one evaluation of "
+            f"--trials {trials} episodes"
+        )
     return {
         "optimizer": args.optimizer,
         "env_id": args.env or DEFAULT_ENV,
@@ -250,16 +297,34 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """Run `flock-opt optimize`; returns the exit code."""
     from optimizers.rundir import RunDir
 
+    _check_backend(args)
     rundir = RunDir(args.out)
-    with rundir.lock():
-        return _optimize(args, rundir)
+    with _cleanup_on_error(rundir.path):
+        _writable_dir(rundir.path, "--out")
+        with rundir.lock():
+            return _optimize(args, rundir)
+
+
+def _objective(config: dict[str, Any], args: argparse.Namespace, **kwargs: Any) -> Any:
+    """The run's FlockObjective; bad env ids, kwargs or Ray addresses -> UsageError."""
+    from optimizers.objective import FlockObjective
+
+    try:
+        return FlockObjective(
+            config["env_id"],
+            trials=config["trials"],
+            backend=args.backend or "local",
+            workers=args.workers,
+            address=args.ray_address,
+            **kwargs,
+            **config["env_kwargs"],
+        )
+    except (TypeError, ValueError, ConnectionError, ImportError) as exc:
+        raise UsageError(str(exc)) from exc
 
 
 def _optimize(args: argparse.Namespace, rundir: Any) -> int:
-    from optimizers.driver import optimize
-    from optimizers.heldout import evaluate_heldout, heldout_seeds
-    from optimizers.objective import FlockObjective
-    from optimizers.rundir import CachedObjective
+    from optimizers.progress import Progress
 
     config = _resolve_config(args, rundir)
     if args.resume and rundir.result_path.is_file():
@@ -268,101 +333,158 @@ def _optimize(args: argparse.Namespace, rundir: Any) -> int:
             print(_summary(result), file=sys.stderr)
         return 0
     name = config["optimizer"]
-    backend = args.backend or "local"
+    objective = _objective(config, args)
     try:
-        objective = FlockObjective(
-            config["env_id"],
-            trials=config["trials"],
-            backend=backend,
-            workers=args.workers,
-            address=args.ray_address,
-            **config["env_kwargs"],
-        )
-    except (TypeError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
-    opt = _make_optimizer(name, objective, config)
-    is_policy = hasattr(opt, "run_policy")
-    if config["budget_episodes"] is None and not getattr(opt, "terminates", False):
-        raise UsageError(f"--budget-episodes is required for the {name!r} optimizer")
+        opt = _make_optimizer(name, objective, config)
+        if config["budget_episodes"] is None and not getattr(opt, "terminates", False):
+            raise UsageError(
+                f"--budget-episodes is required for the {name!r} optimizer "
+                "(only the GA has a budget-free default: the paper's full settings)"
+            )
+    except BaseException:
+        objective.close()
+        raise
     if not rundir.exists():
         rundir.write_config({**config, "version": 1, "command": "flock-opt " + " ".join(args.argv)})
 
     total = config["budget_episodes"] or _estimate_episodes(opt, config["trials"])
-    bar = _progress_bar(total, args.quiet, name)
-
-    def progress(episodes: int) -> None:
-        if bar is not None:
-            bar.n = min(episodes, bar.total) if bar.total else episodes
-            bar.refresh()
-
+    is_policy = hasattr(opt, "run_policy")
+    progress = Progress(name, total, quiet=args.quiet, trials=1 if is_policy else config["trials"])
     try:
-        if is_policy:
-            run = opt.run_policy(
-                objective=objective,
-                budget=config["budget_episodes"],
-                rundir=rundir,
-                progress=progress,
-                resume=bool(args.resume),
-            )
-            x, evaluations, episodes, stop = run.x, run.evaluations, run.episodes, run.stop
-            seen = set(run.seen_seeds)
-            generations = None
-            # Built after training so that its episode count includes the policy's rows.
-            cached = CachedObjective(objective, rundir, name, progress=progress, source=opt)
-        else:
-            cached = CachedObjective(objective, rundir, name, progress=progress, source=opt)
-            res = optimize(
-                opt, cached, config["budget_episodes"], config["seed"], trials=config["trials"]
-            )
-            x, evaluations, episodes, stop = res.x, res.evaluations, res.episodes, res.stop
-            seen = {s for r in cached.rows("search") for s in r.result.seeds}
-            generations = getattr(opt, "generations", None)
-        # Held-out: seeds of a stream of their own, none of the search's.
-        cached.stage = "heldout"
-        hs = heldout_seeds(config["seed"], config["heldout_trials"], exclude=seen)
-        held = evaluate_heldout(cached, x, hs)
+        run = (
+            _run_policy(opt, objective, config, rundir, progress, args)
+            if is_policy
+            else (_run_search(opt, objective, config, rundir, progress))
+        )
     finally:
-        if bar is not None:
-            bar.close()
+        progress.close()
         objective.close()
-    best_seen = getattr(opt, "best_x", None)
-    best_seen_fit = getattr(opt, "best_fitness", None)
-    result = {
-        "optimizer": name,
-        "env_id": config["env_id"],
-        "seed": config["seed"],
-        "best_weights": _scaled(np.asarray(x)),
-        "best_gamma": held.gamma,
-        "best_gamma_sem": held.gamma_sem,
-        "feasible": held.feasible,
-        "evaluations": int(evaluations),
-        "episodes": int(episodes),
-        "wall_seconds": cached.wall_seconds(),
-        # Beyond the required keys:
-        "x": [float(v) for v in np.asarray(x)],
-        "budget_episodes": config["budget_episodes"],
-        "trials": config["trials"],
-        "env_kwargs": config["env_kwargs"],
-        "hyperparameters": dict(getattr(opt, "hyperparameters", config["hyperparameters"])),
-        "heldout": held.to_dict(),
-        "heldout_episodes": held.trials,
-        "best_seen_gamma": best_seen_fit,
-        "best_seen_weights": None if best_seen is None else _scaled(np.asarray(best_seen)),
-        "stop": _jsonable(stop),
-        "generations": generations,
-    }
+    result = _result_record(name, config, opt, run)
     rundir.write_result(result)
     try:
+        held = result["heldout"]
         rundir.plot(
-            generations=generations,
+            generations=result["generations"],
             title=f"{name} on {config['env_id']}",
-            heldout=(held.gamma, held.gamma_sem),
+            heldout=None if held is None else (held["gamma"], held["gamma_sem"]),
         )
     except Exception as exc:  # a plot must not lose a finished run
         print(f"flock-opt: warning: plotting failed: {exc}", file=sys.stderr)
     if not args.quiet:
         print(_summary(result), file=sys.stderr)
     return 0
+
+
+def _run_search(
+    opt: Any, objective: Any, config: dict[str, Any], rundir: Any, progress: Any
+) -> dict[str, Any]:
+    """An ask/tell run through the driver, recorded in (and replayed from) the run directory."""
+    from optimizers.driver import optimize
+    from optimizers.rundir import CachedObjective
+
+    cached = CachedObjective(objective, rundir, opt.name, progress=progress.episodes, source=opt)
+    res = optimize(
+        opt,
+        cached,
+        config["budget_episodes"],
+        config["seed"],
+        callbacks=[progress.batch],
+        trials=config["trials"],
+        heldout_trials=config["heldout_trials"],
+        heldout_objective=cached.in_stage("heldout"),
+    )
+    return {
+        "x": res.x,
+        "gamma": res.gamma,
+        "reason": res.gamma_reason,
+        "found_feasible": res.best_seen_x is not None,
+        "heldout": res.heldout,
+        "evaluations": res.evaluations,
+        "episodes": res.episodes,
+        "stop": res.stop,
+        "wall_seconds": cached.wall_seconds(),
+        "generations": getattr(opt, "generations", None),
+    }
+
+
+def _run_policy(
+    opt: Any,
+    objective: Any,
+    config: dict[str, Any],
+    rundir: Any,
+    progress: Any,
+    args: argparse.Namespace,
+) -> dict[str, Any]:
+    """An RL run: train, take the policy's mean action, re-evaluate it on held-out trials."""
+    from optimizers.heldout import evaluate_heldout, heldout_seeds
+    from optimizers.rundir import CachedObjective
+
+    def report(episodes: int) -> None:
+        progress.episodes(episodes)
+        progress.update(episodes, episodes, None)
+
+    run = opt.run_policy(
+        objective=objective,
+        budget=config["budget_episodes"],
+        rundir=rundir,
+        progress=report,
+        resume=bool(args.resume),
+    )
+    # Built after training so that its episode count includes the policy's rows.
+    cached = CachedObjective(objective, rundir, opt.name, progress=progress.episodes, source=opt)
+    hs = heldout_seeds(config["seed"], config["heldout_trials"], exclude=set(run.seen_seeds))
+    held = evaluate_heldout(cached.in_stage("heldout"), run.x, hs)
+    return {
+        "x": run.x,
+        "gamma": held.gamma,
+        "reason": None,
+        "found_feasible": True,
+        "heldout": held,
+        "evaluations": run.evaluations,
+        "episodes": run.episodes,
+        "stop": run.stop,
+        "wall_seconds": cached.wall_seconds(),
+        "generations": None,
+    }
+
+
+def _result_record(
+    name: str, config: dict[str, Any], opt: Any, run: dict[str, Any]
+) -> dict[str, Any]:
+    """result.json: the keys of every earlier version, plus best_gamma_reason.
+
+    best_gamma is the held-out gamma(1) of the recommendation x; null (with
+    best_gamma_reason) when the search found no feasible candidate.
+    """
+    held = run["heldout"]
+    gamma = run["gamma"]
+    best_seen = getattr(opt, "best_x", None)
+    x = np.asarray(run["x"])
+    return {
+        "optimizer": name,
+        "env_id": config["env_id"],
+        "seed": config["seed"],
+        "best_weights": _scaled(x),
+        "best_gamma": float(gamma) if math.isfinite(gamma) else None,
+        "best_gamma_sem": None if held is None else held.gamma_sem,
+        "feasible": bool(run["found_feasible"] and (held is None or held.feasible)),
+        "evaluations": int(run["evaluations"]),
+        "episodes": int(run["episodes"]),
+        "wall_seconds": run["wall_seconds"],
+        # Beyond the required keys:
+        "x": [float(v) for v in x],
+        "budget_episodes": config["budget_episodes"],
+        "trials": config["trials"],
+        "env_kwargs": config["env_kwargs"],
+        "hyperparameters": dict(getattr(opt, "hyperparameters", config["hyperparameters"])),
+        "heldout": None if held is None else held.to_dict(),
+        "heldout_episodes": 0 if held is None else held.trials,
+        "best_seen_gamma": getattr(opt, "best_fitness", None),
+        "best_seen_weights": None if best_seen is None else _scaled(np.asarray(best_seen)),
+        "best_gamma_reason": run["reason"],
+        "stop": _jsonable(run["stop"]),
+        "generations": run["generations"],
+    }
 
 
 def _jsonable(value: Any) -> Any:
@@ -375,10 +497,14 @@ def _jsonable(value: Any) -> Any:
 
 def _make_optimizer(name: str, objective: Any, config: dict[str, Any]) -> Any:
     """Build the optimiser from the registry; bad hyperparameters -> UsageError."""
+    from optimizers.budget import budget_hyperparameters
     from optimizers.registry import make_optimizer
     from optimizers.rl import register_rl
 
     register_rl()
+    hp = budget_hyperparameters(
+        name, config["hyperparameters"], config["budget_episodes"], config["trials"]
+    )
     try:
         return make_optimizer(
             name,
@@ -386,7 +512,7 @@ def _make_optimizer(name: str, objective: Any, config: dict[str, Any]) -> Any:
             lower=objective.lower,
             upper=objective.upper,
             seed=config["seed"],
-            **config["hyperparameters"],
+            **hp,
         )
     except (TypeError, ValueError) as exc:
         raise UsageError(f"bad hyperparameters for {name!r}: {exc}") from exc
@@ -404,9 +530,13 @@ def _estimate_episodes(opt: Any, trials: int) -> int | None:
 
 def _summary(result: dict[str, Any]) -> str:
     w = ", ".join(f"{v:.3f}" for v in result["best_weights"][:8])
+    if result.get("best_gamma") is None:
+        gamma = f"no gamma ({result.get('best_gamma_reason') or 'nothing feasible'})"
+    else:
+        sem = result.get("best_gamma_sem")
+        gamma = f"{result['best_gamma']:.4f}" + ("" if sem is None else f" +- {sem:.4f}")
     return (
-        f"{result['optimizer']} on {result['env_id']}: held-out gamma(1) = "
-        f"{result['best_gamma']:.4f} +- {result['best_gamma_sem']:.4f}, J = ({w}), "
+        f"{result['optimizer']} on {result['env_id']}: held-out gamma(1) = {gamma}, J = ({w}), "
         f"feasible = {result['feasible']}, {result['evaluations']} evaluations, "
         f"{result['episodes']} episodes, {result['wall_seconds']:.1f} s"
     )
@@ -429,7 +559,12 @@ def add_evaluate_parser(subparsers: Any) -> None:
     p.add_argument("--out", required=True, help="output directory for the plots and JSON")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     p.add_argument("--seed", type=_int, default=0, help="seed of the trial seeds (0)")
-    p.add_argument("--border", choices=("none", "sphere", "hanisch"), default=None)
+    p.add_argument(
+        "--border",
+        choices=BORDERS,
+        default=None,
+        help="border method of gamma (default the env's, normally none)",
+    )
     p.add_argument("--backend", choices=("local", "process", "ray"), default="local")
     p.add_argument("--workers", type=_int, default=None)
     p.add_argument("--ray-address", default=None)
@@ -440,25 +575,15 @@ def add_evaluate_parser(subparsers: Any) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run `flock-opt evaluate`; returns the exit code."""
     from optimizers.heldout import heldout_seeds
-    from optimizers.objective import FlockObjective
 
+    _check_backend(args)
     _positive("--trials", args.trials)
     _positive("--nmax", args.nmax)
     _positive("--seed", args.seed, 0)
     env_kwargs = _key_values(args.env_kwarg, "--env-kwarg")
-    try:
-        objective = FlockObjective(
-            args.env,
-            trials=args.trials,
-            n_max=args.nmax,
-            border=args.border,
-            backend=args.backend,
-            workers=args.workers,
-            address=args.ray_address,
-            **env_kwargs,
-        )
-    except (TypeError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
+    out = Path(args.out)
+    config = {"env_id": args.env, "trials": args.trials, "env_kwargs": env_kwargs}
+    objective = _objective(config, args, n_max=args.nmax, border=args.border)
     J = np.asarray(args.weights, dtype=np.float64)
     K = objective.n_weights
     if J.size != K and J.size != objective.dim:
@@ -476,8 +601,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     finally:
         objective.close()
     wall = time.perf_counter() - t0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    _writable_dir(out, "--out")
     record = {
         "env_id": args.env,
         "env_kwargs": env_kwargs,
@@ -564,6 +688,10 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> Any:
         """Print one line and exit with code 2."""
+        if message.endswith("expected one argument"):
+            # argparse reads a value that starts with '-' as an option.
+            option = message.removeprefix("argument ").split(":")[0].split("/")[-1].strip()
+            message += f" (for a value that starts with '-', write {option}=VALUE)"
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -602,11 +730,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ResumeError, RunDirLocked) as exc:
         print(f"flock-opt: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        return _broken_pipe()
+    except OSError as exc:
+        if exc.errno != errno.EPIPE:
+            raise
+        return _broken_pipe()
     except KeyboardInterrupt:
         out = getattr(args, "out", None)
         hint = f"; resume with: flock-opt {args.command} --out {out} --resume" if out else ""
         print(f"flock-opt: interrupted{hint}", file=sys.stderr)
         return 130
+
+
+def _broken_pipe() -> int:
+    """The reader of stdout went away (`flock-opt evaluate | head`): stop quietly.
+
+    stdout is pointed at /dev/null so that the interpreter's final flush does
+    not raise again; the files of the run are already written.
+    """
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 0
 
 
 def _one_line(exc: BaseException) -> str:

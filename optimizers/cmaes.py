@@ -27,9 +27,12 @@ here it is a picklable sampler around the optimiser's own Generator (option
 `randn`), so no global RNG is touched and the state pickles whole. Files and
 printing are off (verbose=-9, verb_log=0, verb_disp=0).
 
-Recommendation: under noise the best fitness seen is biased upwards, so
-`recommend()` returns the distribution mean (pycma's `result.xfavorite`,
-the mean mapped into the bounds), clipped to the box.
+Recommendation: the incumbent, the best feasible candidate evaluated
+(`Optimizer.recommend`), like every optimiser of the suite. The distribution
+mean (pycma's `result.xfavorite`, `opt.es.result.xfavorite`) is not used: it
+may never have been evaluated and may collide, and the run's headline is the
+recommendation re-evaluated on held-out trials, which removes the upward bias
+of its search fitness.
 """
 
 from __future__ import annotations
@@ -185,9 +188,6 @@ class CMAES(Optimizer):
         if self.es.countiter == 0:
             return {}
         return {str(k): _plain(v) for k, v in dict(self.es.stop()).items()}
-
-    def _recommend(self) -> npt.NDArray[np.float64]:
-        return np.asarray(self.es.result.xfavorite, dtype=np.float64)
 
     def _state_dict(self) -> dict[str, Any]:
         # pycma's state is a whole object; pickle it into an ASCII string so the

@@ -167,15 +167,13 @@ class CompareConfig:
         Returns:
             {key: value} passed as `--hp key=value`.
         """
+        from optimizers.budget import budget_hyperparameters
+
         name = self.registry_name(label)
         hp = dict((self.hyperparameters or {}).get(label, {}))
         if name == "random" and "batch_size" not in hp:
             hp["batch_size"] = RANDOM_BATCH
-        if name == "sa" and "n_steps" not in hp:
-            chains = int(hp.get("n_chains", 8))
-            per_step = chains * self.trials * (2 if hp.get("reevaluate") else 1)
-            hp["n_steps"] = max(1, self.budget_episodes // per_step)
-        return hp
+        return budget_hyperparameters(name, hp, self.budget_episodes, self.trials)
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict (compare.json)."""
@@ -478,8 +476,9 @@ def load_run(
     return RunSummary(
         optimizer=str(res["optimizer"]) if label is None else label,
         seed=int(res["seed"]),
-        gamma=float(res["best_gamma"]),
-        gamma_sem=float(res["best_gamma_sem"]),
+        # null when the run found nothing feasible (best_gamma_reason says why)
+        gamma=_float(res["best_gamma"]),
+        gamma_sem=_float(res["best_gamma_sem"]),
         feasible=bool(res["feasible"]),
         fc=float(held.get("fc", math.nan)),
         breakup_rate=float(held.get("breakup_rate", math.nan)),
@@ -491,6 +490,11 @@ def load_run(
         curve_episodes=eps,
         curve_best=best,
     )
+
+
+def _float(value: Any) -> float:
+    """A result.json number, NaN for null."""
+    return math.nan if value is None else float(value)
 
 
 def _policy_episodes(

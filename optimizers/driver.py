@@ -3,16 +3,26 @@
 The suite MAXIMISES the fitness (mean gamma(1) over the trials of a candidate).
 
 Budget. The currency is the simulated episode (one 1600-frame flock
-observation; a candidate on 8 trials costs 8). The loop checks the budget
-before every ask, and a batch that starts before the budget is exhausted is
-evaluated whole. So the episodes spent satisfy
+observation; a candidate on `trials` trials costs `trials`). The loop asks
+while the budget can pay for at least one more candidate, and trims the last
+batch to the candidates it can pay for (`Optimizer.tell_truncated`: they
+count, the algorithm's update does not see them, the run ends). So the
+episodes spent are the largest multiple of `trials` not above the budget:
 
-    budget <= episodes < budget + (episodes of the last batch),
+    budget - trials < episodes <= budget,
 
-i.e. the overshoot is less than one batch (for the GA with |U| = 10 and 8
-trials at most 80 episodes; for CMA-ES popsize x trials). A budget of None
-runs until the optimiser's own `stop()` (the GA's G generations); it is
+at least 95% of the budget whenever budget >= 20 (trials - 1) or the budget
+is a multiple of `trials`. A budget below `trials` is refused. A budget of
+None runs until the optimiser's own `stop()` (the GA's G generations); it is
 refused for optimisers that never stop by themselves.
+
+Recommendation and headline. `Result.x` is `optimizer.recommend()`, the
+incumbent (the best feasible candidate evaluated). By default it is then
+re-evaluated on `heldout_trials` = 64 held-out trials (not counted in the
+budget) and `Result.gamma` is its held-out mean gamma(1); with
+`heldout_trials=0` it is the search fitness of x. Either way `Result.gamma`
+is the gamma of `Result.x`; it is NaN, with `Result.gamma_reason`, when the
+search found nothing feasible.
 
 The budget is compared with `optimizer.episodes`, the episodes the optimiser
 has been told in its whole life, so an optimiser restored with
@@ -37,10 +47,10 @@ import numpy as np
 import numpy.typing as npt
 
 from optimizers.base import Optimizer
-from optimizers.heldout import heldout_seeds
+from optimizers.heldout import HELDOUT_TRIALS, HeldOutResult, evaluate_heldout, heldout_seeds
 from optimizers.types import EvalResult, Evaluation, Objective, Result
 
-__all__ = ["Batch", "Callback", "heldout_seeds", "optimize", "trial_seeds"]
+__all__ = ["Batch", "Callback", "headline", "heldout_seeds", "optimize", "trial_seeds"]
 
 
 def trial_seeds(seed: int, k: int, trials: int) -> list[int]:
@@ -114,7 +124,8 @@ def optimize(
     callbacks: Sequence[Callback] = (),
     *,
     trials: int | None = None,
-    heldout_trials: int = 0,
+    heldout_trials: int = HELDOUT_TRIALS,
+    heldout_objective: Objective | None = None,
 ) -> Result:
     """Run `optimizer` on `objective` until the budget is spent or it stops.
 
@@ -122,16 +133,18 @@ def optimize(
         optimizer: A fresh (or `load_state_dict`-restored) optimiser with no
             pending ask.
         objective: The objective; its `evaluate(candidates, seeds)` is called
-            once per ask with the whole batch.
-        budget: Episodes to spend (>= 1), or None to run until
+            once per ask with the whole (possibly trimmed) batch.
+        budget: Episodes to spend (>= trials), or None to run until
             `optimizer.stop()` (only for optimisers that terminate).
         seed: The run's seed (>= 0), the root of all trial seeds.
         callbacks: Called in order after each batch with a `Batch`; a callback
             returning True stops the run (reason {"callback": index}).
         trials: Trials per evaluation; default `objective.trials`.
-        heldout_trials: If > 0, the recommendation is re-evaluated at the end
-            on this many held-out trials (not counted in the budget) and that
-            is the result's headline gamma.
+        heldout_trials: The recommendation is re-evaluated at the end on this
+            many held-out trials (64; not counted in the budget) and that is
+            the result's headline gamma; 0 turns it off.
+        heldout_objective: Objective of the held-out evaluation (default
+            `objective`; the CLI passes its recording objective's held-out stage).
 
     Returns:
         The Result (see optimizers.types.Result).
@@ -140,37 +153,15 @@ def optimize(
         ValueError: On a bad budget, seed, trials, dimension mismatch, or an
             objective returning the wrong number or type of results.
     """
-    if budget is not None:
-        budget = _check_int("budget", budget, 1)
-    elif not optimizer.terminates:
-        raise ValueError(
-            f"budget=None needs an optimiser that stops by itself; {optimizer.name!r} does not"
-        )
-    seed = _check_int("seed", seed, 0)
-    if trials is None:
-        trials = getattr(objective, "trials", None)
-        if trials is None:
-            raise ValueError("trials not given and the objective has no 'trials' attribute")
-    trials = _check_int("trials", trials, 1)
-    heldout_trials = _check_int("heldout_trials", heldout_trials, 0)
-    if int(objective.dim) != optimizer.dim:
-        raise ValueError(f"objective.dim={objective.dim} but optimizer.dim={optimizer.dim}")
-    lo = np.asarray(objective.lower, dtype=np.float64)
-    hi = np.asarray(objective.upper, dtype=np.float64)
-    if np.any(optimizer.lower < lo) or np.any(optimizer.upper > hi):
-        raise ValueError(
-            f"the optimiser's bounds [{optimizer.lower}, {optimizer.upper}] exceed the "
-            f"objective's [{lo}, {hi}]"
-        )
-    if optimizer.pending:
-        raise ValueError("the optimiser has a pending ask(); tell it first")
-
+    trials, budget, heldout_trials = _check_run(
+        optimizer, objective, budget, seed, trials, heldout_trials
+    )
     t0 = time.perf_counter()
     history: list[Evaluation] = []
     stop: dict[str, Any] = {}
     seen_seeds: set[int] = set()
     while True:
-        if budget is not None and optimizer.episodes >= budget:
+        if budget is not None and budget - optimizer.episodes < trials:
             stop = {"budget": budget}
             break
         stop = optimizer.stop()
@@ -178,14 +169,21 @@ def optimize(
             break
         k = optimizer.n_asks
         X = optimizer.ask()
+        asked = X.shape[0]
         generation, phase = optimizer.generation, optimizer.phase
+        if budget is not None:
+            # Trim the last batch to the candidates the budget pays for.
+            X = X[: min(X.shape[0], (budget - optimizer.episodes) // trials)]
         seeds = trial_seeds(seed, k, trials)
         results = list(objective.evaluate(X, seeds))
         if len(results) != X.shape[0]:
             raise ValueError(
                 f"objective.evaluate returned {len(results)} results for {X.shape[0]} candidates"
             )
-        optimizer.tell(X, results)
+        if X.shape[0] < asked:
+            optimizer.tell_truncated(X, results)
+        else:
+            optimizer.tell(X, results)
         seen_seeds.update(seeds)
         wall = time.perf_counter() - t0
         records = []
@@ -227,37 +225,95 @@ def optimize(
     x = optimizer.recommend()
     best_x = None if optimizer.best_x is None else optimizer.best_x.copy()
     best_gamma = optimizer.best_fitness
-    heldout: EvalResult | None = None
+    heldout: HeldOutResult | None = None
     if heldout_trials > 0:
         hs = heldout_seeds(seed, heldout_trials, exclude=seen_seeds)
-        out = list(objective.evaluate(x[None, :], hs))
-        if len(out) != 1:
-            raise ValueError(f"objective.evaluate returned {len(out)} results for 1 candidate")
-        heldout = out[0]
-    if heldout is not None:
-        g = np.asarray(heldout.gammas, dtype=np.float64)
-        g = g[np.isfinite(g)]
-        gamma, source, feasible = heldout.fitness, "heldout", heldout.feasible
-        sem = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else 0.0
-    else:
-        gamma = best_gamma if best_gamma is not None else 0.0
-        source, feasible, sem = "search", best_gamma is not None, None
+        heldout = evaluate_heldout(heldout_objective or objective, x, hs)
+    gamma, reason = headline(optimizer, x, heldout)
     return Result(
         optimizer=optimizer.name,
         x=x,
-        gamma=float(gamma),
-        gamma_sem=sem,
-        feasible=bool(feasible),
+        gamma=gamma,
+        gamma_sem=None if heldout is None else heldout.gamma_sem,
+        feasible=best_x is not None and (heldout is None or heldout.feasible),
         evaluations=optimizer.evaluations,
         episodes=optimizer.episodes,
         history=tuple(history),
         wall_seconds=time.perf_counter() - t0,
-        gamma_source=source,
+        gamma_source="search" if heldout is None else "heldout",
         best_seen_x=best_x,
         best_seen_gamma=best_gamma,
         heldout=heldout,
-        heldout_episodes=0 if heldout is None else heldout.episodes,
+        heldout_episodes=0 if heldout is None else heldout.trials,
         stop=stop,
         seed=seed,
         budget=budget,
+        gamma_reason=reason,
     )
+
+
+def headline(
+    optimizer: Optimizer, x: npt.NDArray[np.float64], heldout: HeldOutResult | None
+) -> tuple[float, str | None]:
+    """The gamma of the recommendation x and, when it is NaN, why.
+
+    Args:
+        optimizer: The optimiser after its run.
+        x: (d,) its recommendation.
+        heldout: x re-evaluated on held-out trials, or None.
+
+    Returns:
+        (gamma, reason): the held-out mean gamma(1) of x if given, else the
+        search fitness of x; (NaN, reason) if the search found no feasible
+        candidate (x is then only the least violating one).
+    """
+    if optimizer.best_result is None:
+        return math.nan, (
+            f"no feasible candidate in {optimizer.evaluations} evaluations "
+            "(every one collided or broke up in some trial)"
+        )
+    if heldout is not None:
+        return float(heldout.gamma), None
+    if optimizer.best_x is not None and np.array_equal(x, optimizer.best_x):
+        return float(optimizer.best_result.fitness), None
+    return math.nan, "the recommendation was not evaluated; pass heldout_trials > 0"
+
+
+def _check_run(
+    optimizer: Optimizer,
+    objective: Objective,
+    budget: int | None,
+    seed: int,
+    trials: int | None,
+    heldout_trials: int,
+) -> tuple[int, int | None, int]:
+    """Validate the arguments of `optimize`; returns (trials, budget, heldout_trials)."""
+    _check_int("seed", seed, 0)
+    if trials is None:
+        trials = getattr(objective, "trials", None)
+        if trials is None:
+            raise ValueError("trials not given and the objective has no 'trials' attribute")
+    trials = _check_int("trials", trials, 1)
+    if budget is not None:
+        budget = _check_int("budget", budget, 1)
+        if budget < trials:
+            raise ValueError(
+                f"budget={budget} episodes cannot pay for one evaluation of {trials} trials"
+            )
+    elif not optimizer.terminates:
+        raise ValueError(
+            f"budget=None needs an optimiser that stops by itself; {optimizer.name!r} does not"
+        )
+    heldout_trials = _check_int("heldout_trials", heldout_trials, 0)
+    if int(objective.dim) != optimizer.dim:
+        raise ValueError(f"objective.dim={objective.dim} but optimizer.dim={optimizer.dim}")
+    lo = np.asarray(objective.lower, dtype=np.float64)
+    hi = np.asarray(objective.upper, dtype=np.float64)
+    if np.any(optimizer.lower < lo) or np.any(optimizer.upper > hi):
+        raise ValueError(
+            f"the optimiser's bounds [{optimizer.lower}, {optimizer.upper}] exceed the "
+            f"objective's [{lo}, {hi}]"
+        )
+    if optimizer.pending:
+        raise ValueError("the optimiser has a pending ask(); tell it first")
+    return trials, budget, heldout_trials

@@ -37,6 +37,10 @@ One run (paper defaults G = 25, |U| = 10, gamma_max0 = 0.5, |E| = 1,
   Record: after the initialisation and after each generation, min / mean /
        max fitness of U and its best J scaled to max_k J_k = 1
        (`generations`).
+  Recommendation: the incumbent, the best feasible candidate of the whole run
+       (`Optimizer.recommend`), not the elite of U: during the initialisation
+       U holds only members with fitness <= gamma_max0 by design, and a
+       better feasible candidate already evaluated must not be ignored.
 
 Where SPEC is silent this implementation decides (all are hyperparameters):
 - Bounded tries: every phase gives up after `max_rounds` asks (the
@@ -403,14 +407,6 @@ class GA(Optimizer):
 
     def _stop(self) -> dict[str, Any]:
         return dict(self._stopped)
-
-    def _recommend(self) -> npt.NDArray[np.float64]:
-        # The elite of the current population: its fitness comes from the latest
-        # (re-)evaluation, less biased than the best fitness ever seen.
-        if self._U:
-            x, _ = max(self._U, key=lambda m: m[1])
-            return np.array(x, dtype=np.float64)
-        return super()._recommend()
 
     # ----------------------------------------------------------------- ask
     def _ask(self) -> npt.NDArray[np.float64]:

@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from optimizers.types import ISOTROPIC
+
 #: Default number of held-out trials.
 HELDOUT_TRIALS = 64
 
@@ -112,11 +114,13 @@ def evaluate_heldout(objective: Any, x: npt.ArrayLike, seeds: list[int]) -> Held
     """
     cand = np.asarray(x, dtype=np.float64).reshape(1, -1)
     res = objective.evaluate(cand, list(seeds))[0]
+    # A trial whose samples were all dropped counts as isotropic, as in the fitness.
     g = np.asarray(res.gammas, dtype=np.float64)
+    g = np.where(np.isfinite(g), g, ISOTROPIC)
     n = g.size
     sem = float(np.std(g, ddof=1) / math.sqrt(n)) if n > 1 else 0.0
     return HeldOutResult(
-        gamma=float(np.mean(g)),
+        gamma=float(res.fitness),
         gamma_sem=sem,
         feasible=bool(res.feasible),
         fc=float(np.mean(res.collided)),

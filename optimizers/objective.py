@@ -34,6 +34,7 @@ flattened (N, K) matrix J^(i) (row i = agent i), d = N K.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -44,9 +45,7 @@ import numpy.typing as npt
 
 from optimizers.backends import Backend, BatchOutcome, BatchTask, make_backend
 from optimizers.base import GENE_LOWER, GENE_UPPER
-from optimizers.types import EvalResult
-
-ISOTROPIC = 1.0 / 3.0
+from optimizers.types import ISOTROPIC, EvalResult
 
 __all__ = ["FlockObjective", "WeightStats", "env_settings"]
 
@@ -63,7 +62,8 @@ def env_settings(env_id: str, **env_kwargs: Any) -> Any:
         The EnvSettings (params, per_agent, reward_n, n_max, border, ...).
 
     Raises:
-        ValueError: If the id is not registered (the message lists the flock ids).
+        ValueError: If the id is not registered or not a flock env (the message
+            lists the flock ids).
         TypeError: On an unknown keyword.
     """
     import gymnasium as gym
@@ -73,14 +73,32 @@ def env_settings(env_id: str, **env_kwargs: Any) -> Any:
 
     register_envs()  # idempotent; `import flock_env` does it too
 
+    from flock_env.envs.registration import ENTRY_POINT
+
+    known = sorted(k for k, v in gym.registry.items() if v.entry_point == ENTRY_POINT)
     try:
         spec = gym.spec(env_id)
     except gym.error.Error as exc:
-        known = sorted(k for k in gym.registry if k.startswith("Flock-"))
         raise ValueError(f"unknown env id {env_id!r}; registered flock envs: {known}") from exc
+    if spec.entry_point != ENTRY_POINT:
+        # Another env (CartPole-v1, ...) has none of the flock's kwargs: building
+        # the default flock under its label would simulate something else.
+        raise ValueError(f"{env_id!r} is not a flock env; choose one of {known}")
     kwargs = {**dict(spec.kwargs), **env_kwargs}
     kwargs.pop("render_mode", None)
-    return make_settings(**kwargs)
+    try:
+        return make_settings(**kwargs)
+    except ValueError as exc:
+        n_agents = env_kwargs.get("n_agents")
+        if str(exc).startswith("n_max") and "n_max" not in env_kwargs and n_agents is not None:
+            # The user set n_agents, not n_max (a default): name what they set.
+            default = inspect.signature(make_settings).parameters["n_max"].default
+            raise ValueError(
+                f"n_agents = {n_agents} is too small for n_max = {default} (the env's "
+                f"default largest neighbour rank, which needs n_agents >= n_max + 1); "
+                f"also pass n_max <= {int(n_agents) - 1} (--env-kwarg n_max=...)"
+            ) from exc
+        raise
 
 
 @dataclass(frozen=True)
@@ -156,7 +174,8 @@ class FlockObjective:
         env_id: Registered env id ("Flock-Metric-v0", "Flock-Topological-v0",
             "Flock-Metric-PerAgent-v0", "Flock-Topological-PerAgent-v0").
         trials: Trials per evaluation (the driver passes this many seeds).
-        n_max: Largest neighbour rank n of the per-n statistics.
+        n_max: Largest neighbour rank n of the per-n statistics (default
+            min(10, N - 1)).
         border: Border method of gamma; None uses the env's (normally "none").
         backend: "local", "process", "ray", or a Backend object.
         workers: Worker processes ("process", default 2) or chunks per batch
@@ -176,7 +195,7 @@ class FlockObjective:
         self,
         env_id: str,
         trials: int = 8,
-        n_max: int = 10,
+        n_max: int | None = None,
         border: str | None = None,
         backend: str | Backend = "local",
         *,
@@ -191,10 +210,17 @@ class FlockObjective:
         self.settings = env_settings(env_id, **env_kwargs)
         self.params = self.settings.params
         n_agents = self.params.n_agents
+        if n_max is None:  # the default: 10, as far as the flock has neighbours
+            n_max = min(10, n_agents - 1)
         if isinstance(n_max, bool) or not isinstance(n_max, int | np.integer):
             raise ValueError(f"n_max must be an integer, got {n_max!r}")
         if not 1 <= n_max <= n_agents - 1:
-            raise ValueError(f"n_max must be in [1, {n_agents - 1}] (N - 1), got {n_max}")
+            # Name what the user set: usually n_agents, n_max being a default.
+            raise ValueError(
+                f"n_agents = {n_agents} is too small for n_max = {n_max} (the largest "
+                f"neighbour rank measured needs n_agents >= n_max + 1); raise n_agents "
+                f"or lower n_max (flock-opt evaluate --nmax)"
+            )
         from flock_env import measures
 
         self.border = self.settings.border if border is None else border

@@ -524,6 +524,10 @@ class CachedObjective:
         """Wall time of the run so far in s, over all its sessions."""
         return self._wall_offset + time.perf_counter() - self._t0
 
+    def in_stage(self, stage: str) -> StageObjective:
+        """This objective with its calls recorded under `stage` (e.g. "heldout")."""
+        return StageObjective(self, stage)
+
     def rows(self, stage: str | None = None) -> list[HistoryRow]:
         """Every row known (recorded before or in this session), in (stage, ask, index) order."""
         keys = sorted(k for k in self._cache if stage is None or k[0] == stage)
@@ -611,3 +615,26 @@ class CachedObjective:
             if self.progress is not None:
                 self.progress(self.episodes)
         return [r for r in results if r is not None]
+
+
+class StageObjective:
+    """A CachedObjective whose `evaluate` calls are recorded under another stage.
+
+    Args:
+        cached: The run's CachedObjective.
+        stage: The stage of the rows ("heldout" for the final re-evaluation).
+    """
+
+    def __init__(self, cached: CachedObjective, stage: str) -> None:
+        self.cached = cached
+        self.stage = stage
+        self.dim, self.lower, self.upper = cached.dim, cached.lower, cached.upper
+        self.trials = cached.trials
+
+    def evaluate(self, candidates: npt.ArrayLike, seeds: Sequence[int]) -> list[EvalResult]:
+        """`CachedObjective.evaluate` in this stage."""
+        old, self.cached.stage = self.cached.stage, self.stage
+        try:
+            return self.cached.evaluate(candidates, seeds)
+        finally:
+            self.cached.stage = old

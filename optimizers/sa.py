@@ -78,7 +78,10 @@ class SimulatedAnnealing(Optimizer):
         lower, upper: Box, default [0.001, 0.999].
         seed: Seed of the optimiser's Generator.
         n_chains: Chains (= proposals per ask) (8).
-        n_steps: Steps of the schedule; the optimiser stops after them (100).
+        n_steps: Steps of the schedule; the optimiser stops after them. None
+            (the default) means 100 steps and a run that needs a budget: SA
+            counts as terminating only when n_steps is given (`flock-opt`
+            fits n_steps to --budget-episodes, `optimizers.budget`).
         T0: Initial temperature, in fitness units (0.05).
         T_final: Temperature of the last step (0.001), 0 < T_final <= T0.
         step0: Initial proposal std as a fraction of the box width (0.2).
@@ -96,7 +99,7 @@ class SimulatedAnnealing(Optimizer):
         seed: int = 0,
         *,
         n_chains: int = 8,
-        n_steps: int = 100,
+        n_steps: int | None = None,
         T0: float = 0.05,
         T_final: float = 0.001,
         step0: float = 0.2,
@@ -105,7 +108,8 @@ class SimulatedAnnealing(Optimizer):
     ) -> None:
         super().__init__(dim, lower, upper, seed)
         self.n_chains = check_positive_int("n_chains", n_chains)
-        self.n_steps = check_positive_int("n_steps", n_steps)
+        self._n_steps_given = n_steps is not None
+        self.n_steps = check_positive_int("n_steps", 100 if n_steps is None else n_steps)
         self.T0 = check_float("T0", T0, 0.0, low_open=True)
         self.T_final = check_float("T_final", T_final, 0.0, self.T0, low_open=True)
         self.step0 = check_float("step0", step0, 0.0, low_open=True)
@@ -115,7 +119,7 @@ class SimulatedAnnealing(Optimizer):
         self.reevaluate = reevaluate
         self._hyperparameters = {
             "n_chains": self.n_chains,
-            "n_steps": self.n_steps,
+            "n_steps": self.n_steps if self._n_steps_given else None,
             "T0": self.T0,
             "T_final": self.T_final,
             "step0": self.step0,
@@ -131,8 +135,8 @@ class SimulatedAnnealing(Optimizer):
 
     @property
     def terminates(self) -> bool:
-        """SA stops after n_steps steps."""
-        return True
+        """True iff n_steps was given: a budget-free run needs an explicit schedule."""
+        return self._n_steps_given
 
     def temperature(self, k: int) -> float:
         """T_k of the geometric schedule."""

@@ -10,12 +10,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["EvalResult", "Evaluation", "Objective", "Result"]
+if TYPE_CHECKING:
+    from optimizers.heldout import HeldOutResult
+
+__all__ = ["ISOTROPIC", "EvalResult", "Evaluation", "Objective", "Result"]
+
+#: gamma of an isotropic flock; a trial whose samples were all dropped counts as it.
+ISOTROPIC = 1.0 / 3.0
 
 
 @dataclass(frozen=True)
@@ -110,7 +116,7 @@ class EvalResult:
         c = np.asarray(collided, dtype=bool).reshape(-1)
         b = np.asarray(broke_up, dtype=bool).reshape(-1)
         s = [int(v) for v in np.asarray(seeds).reshape(-1)]
-        fitness = float(np.where(np.isfinite(g), g, 1.0 / 3.0).mean()) if g.size else 1.0 / 3.0
+        fitness = float(np.where(np.isfinite(g), g, ISOTROPIC).mean()) if g.size else ISOTROPIC
         return cls(
             fitness=fitness,
             feasible=not bool(c.any() or b.any()),
@@ -239,17 +245,18 @@ class Result:
 
     Attributes:
         optimizer: Registry name of the optimiser.
-        x: (d,) the recommendation, `optimizer.recommend()` at the end.
-        gamma: The headline fitness of `x`: the held-out mean gamma(1) when
-            held-out trials were run (gamma_source == "heldout"); otherwise the
-            best feasible fitness seen during the search (gamma_source ==
-            "search"; biased upwards under noise, as the paper warns, and it
-            belongs to `best_seen_x`, which may differ from `x`; 0.0 if nothing
-            feasible was found).
+        x: (d,) the recommendation, `optimizer.recommend()` at the end: the
+            incumbent (best feasible candidate evaluated), or the least
+            violating one when nothing feasible was found.
+        gamma: The gamma(1) of `x`: its held-out mean when held-out trials
+            were run (gamma_source == "heldout", the default), otherwise its
+            search fitness (gamma_source == "search"; biased upwards under
+            noise, as the paper warns). NaN when the search found nothing
+            feasible (`gamma_reason` says so).
         gamma_sem: Standard error of the held-out mean (std ddof=1 / sqrt(m)),
             None without held-out trials.
-        feasible: Held-out: no held-out trial collided or broke up. Search: a
-            feasible candidate was found.
+        feasible: The search found a feasible candidate and, with held-out
+            trials, no held-out trial of x collided or broke up.
         evaluations: Candidate evaluations of the search (held-out excluded).
         episodes: Simulated episodes of the search (the budget currency;
             held-out excluded).
@@ -258,12 +265,14 @@ class Result:
         gamma_source: "heldout" or "search".
         best_seen_x: (d,) best feasible candidate seen, None if none.
         best_seen_gamma: Its fitness, None if none.
-        heldout: The held-out EvalResult of `x`, None without held-out trials.
+        heldout: The held-out statistics of `x` (optimizers.heldout.HeldOutResult),
+            None without held-out trials.
         heldout_episodes: Episodes spent on the held-out evaluation.
         stop: Why the search stopped, e.g. {"budget": 800} or the optimiser's
             own stop() dict.
         seed: The run's seed.
         budget: The budget in episodes (None = until the optimiser stops).
+        gamma_reason: Why `gamma` is NaN, None when it is not.
     """
 
     optimizer: str
@@ -278,8 +287,9 @@ class Result:
     gamma_source: str = "search"
     best_seen_x: npt.NDArray[np.float64] | None = None
     best_seen_gamma: float | None = None
-    heldout: EvalResult | None = None
+    heldout: HeldOutResult | None = None
     heldout_episodes: int = 0
     stop: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     budget: int | None = None
+    gamma_reason: str | None = None

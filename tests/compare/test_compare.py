@@ -135,7 +135,8 @@ def test_budget_aware_defaults() -> None:
     cfg = cmp.CompareConfig(optimizers=("sa", "random", "ga", "x:sa"), seeds=(0,),
                             env_id="Flock-Metric-v0", budget_episodes=800, trials=8,
                             hyperparameters={"x": {"n_chains": 4}})  # fmt: skip
-    assert cfg.run_hyperparameters("sa") == {"n_steps": 12}  # 800 // (8 chains x 8 trials)
+    # ceil(800 / (8 chains x 8 trials)); the driver trims the 13th step to the budget.
+    assert cfg.run_hyperparameters("sa") == {"n_steps": 13}
     assert cfg.run_hyperparameters("x") == {"n_chains": 4, "n_steps": 25}
     assert cfg.run_hyperparameters("random") == {"batch_size": cmp.RANDOM_BATCH}
     assert cfg.run_hyperparameters("ga") == {}

@@ -60,9 +60,9 @@ def test_each_optimizer_on_the_real_env(tmp_path, optimizer):
 
 def test_ga_plots_and_process_backend_give_the_local_result(tmp_path):
     local = _optimize(tmp_path / "local", "ga", "--hp", "generations=1", "--hp", "population=3",
-                      budget="40")  # fmt: skip
+                      budget="64")  # fmt: skip
     proc = _optimize(tmp_path / "proc", "ga", "--hp", "generations=1", "--hp", "population=3",
-                     "--backend", "process", budget="40")  # fmt: skip
+                     "--backend", "process", budget="64")  # fmt: skip
     for res in (local, proc):
         res.pop("wall_seconds")
     assert proc == local
@@ -117,12 +117,13 @@ def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys):
     )
     assert "weights" in _error(capsys, ["evaluate", "--weights", "1,x,2", "--out", out])
     assert "weights" in _error(capsys, ["evaluate", "--weights", "1,-2,2", "--out", out])
-    assert "needs 3 weights" in _error(capsys, ["evaluate", "--weights", "1,2", "--out", out])
+    assert "needs 3 weights" in _error(capsys, ["evaluate", "--weights", "1,0.2", "--out", out])
     assert "needs 4 weights" in _error(
-        capsys, ["evaluate", "--env", "Flock-Topological-v0", "--weights", "1,2,3", "--out", out]
+        capsys,
+        ["evaluate", "--env", "Flock-Topological-v0", "--weights", "1,0.2,0.3", "--out", out],
     )
     assert "unknown env id" in _error(
-        capsys, ["evaluate", "--env", "Flock-X-v0", "--weights", "1,2,3", "--out", out]
+        capsys, ["evaluate", "--env", "Flock-X-v0", "--weights", "1,0.2,0.3", "--out", out]
     )
     assert "bad hyperparameters" in _error(
         capsys,

@@ -82,7 +82,7 @@ def test_noisy_heldout_and_records(name: str, kw: dict, budget: int | None) -> N
 
 def test_crn_seeds_per_ask() -> None:
     obj = Recording(QuadraticObjective(noise=0.2))
-    res = optimize(make_optimizer("cmaes", 3, seed=0), obj, 200, seed=9)
+    res = optimize(make_optimizer("cmaes", 3, seed=0), obj, 200, seed=9, heldout_trials=0)
     for k, (X, seeds) in enumerate(obj.calls):
         assert seeds == trial_seeds(9, k, 8)
         # every candidate of the batch was evaluated on the same seeds
@@ -117,19 +117,36 @@ def test_trial_and_heldout_seeds() -> None:
         trial_seeds(3, 0, 0)
 
 
+@pytest.mark.parametrize("budget", [48, 100, 203, 400])
 @pytest.mark.parametrize("name", ["ga", "cmaes", "sa", "random"])
-def test_budget_overshoot_is_less_than_one_batch(name: str) -> None:
+def test_every_optimizer_spends_95_to_100_percent_of_the_budget(name: str, budget: int) -> None:
     obj = QuadraticObjective()
     batches: list[Batch] = []
-    budget = 203
-    res = optimize(make_optimizer(name, 3, seed=0), obj, budget, seed=0, callbacks=[batches.append])
-    last = batches[-1]
-    last_cost = sum(r.episodes for r in last.results)
-    assert budget <= res.episodes < budget + last_cost
+    opt = make_optimizer(name, 3, seed=0)
+    res = optimize(opt, obj, budget, seed=0, callbacks=[batches.append], heldout_trials=0)
+    # The largest multiple of the 8 trials not above the budget: the last batch is trimmed.
+    assert res.episodes == budget - budget % 8
+    assert 0.95 * budget <= res.episodes <= budget
     assert res.stop == {"budget": budget}
     assert obj.episodes == res.episodes  # the driver counted what the objective spent
     assert batches[-1].episodes == res.episodes
-    assert sum(len(b.results) for b in batches) == res.evaluations
+    assert sum(len(b.results) for b in batches) == res.evaluations == len(res.history)
+    # A trimmed batch is counted (and may hold the incumbent) but not told to the algorithm.
+    sizes = [len(b.results) for b in batches]
+    if sizes[-1] < max(sizes):
+        assert opt.stop() == {"truncated": sizes[-1]}
+
+
+def test_heldout_is_reported_apart_from_the_budget() -> None:
+    obj = QuadraticObjective(noise=0.1)
+    res = optimize(make_optimizer("random", 3, seed=0), obj, 96, seed=0)  # held-out by default
+    assert res.episodes == 96 and res.heldout is not None and res.heldout_episodes == 64
+    assert obj.episodes == 96 + 64
+
+
+def test_budget_below_one_evaluation_is_refused() -> None:
+    with pytest.raises(ValueError, match="cannot pay for one evaluation"):
+        optimize(make_optimizer("random", 3), QuadraticObjective(), 7, 0)
 
 
 def test_callback_can_stop_the_run() -> None:
@@ -166,16 +183,24 @@ def test_driver_rejects_bad_arguments() -> None:
         optimize(make_optimizer("random", 3), Short(obj), 100, 0)
 
 
-def test_cmaes_recommends_the_distribution_mean_under_noise() -> None:
+@pytest.mark.parametrize(("name", "kw", "budget"), CASES, ids=[c[0] for c in CASES])
+def test_the_recommendation_is_the_incumbent_and_gamma_is_its_gamma(
+    name: str, kw: dict, budget: int | None
+) -> None:
     obj = QuadraticObjective(noise=0.2)
-    opt = make_optimizer("cmaes", 3, seed=4)
-    res = optimize(opt, obj, 4000, seed=2)
-    mean = np.clip(opt.es.result.xfavorite, 0.001, 0.999)
-    np.testing.assert_array_equal(res.x, mean)
-    # The mean is close to x*, and closer than the (noisy) best-seen candidate is in fitness terms
-    assert np.linalg.norm(res.x - X_STAR) < 0.08
-    assert res.best_seen_gamma is not None
-    assert res.best_seen_gamma > obj.true_fitness(res.best_seen_x)  # best seen is biased up
+    opt = make_optimizer(name, 3, seed=4, **kw)
+    res = optimize(opt, obj, budget, seed=2)
+    # The incumbent: the best feasible candidate the run evaluated.
+    assert res.best_seen_x is not None
+    np.testing.assert_array_equal(res.x, res.best_seen_x)
+    assert any(np.array_equal(e.x, res.x) for e in res.history)
+    # The headline is the gamma of x on held-out trials, not the (biased) search fitness.
+    assert res.heldout is not None and res.gamma == res.heldout.gamma
+    held = obj.evaluate(res.x[None, :], list(res.heldout.seeds))[0]
+    assert res.gamma == held.fitness
+    # Without held-out trials gamma is the search fitness of x.
+    plain = optimize(make_optimizer(name, 3, seed=4, **kw), obj, budget, seed=2, heldout_trials=0)
+    assert plain.gamma_source == "search" and plain.gamma == plain.best_seen_gamma
 
 
 def test_cmaes_penalty_is_rank_preserving_and_finite() -> None:
@@ -200,6 +225,9 @@ def test_cmaes_never_sees_nan_with_infeasible_batches() -> None:
     assert not res.feasible
     assert np.isfinite(opt.es.sigma) and np.all(np.isfinite(opt.es.mean))
     assert np.all((res.x >= 0.001) & (res.x <= 0.999))
+    # Nothing feasible: no gamma for x, and the reason says so (no 0.0 placeholder).
+    assert np.isnan(res.gamma) and "no feasible candidate" in str(res.gamma_reason)
+    assert res.heldout is not None  # x, the least violating candidate, is still measured
 
 
 def test_random_search_designs_fill_the_box() -> None:

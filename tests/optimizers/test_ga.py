@@ -280,11 +280,20 @@ def test_paper_defaults_and_records() -> None:
     assert all(n <= 10 for p, n in gen3 if p == "select")
 
 
-def test_recommend_is_population_elite() -> None:
+def test_recommend_is_the_incumbent_also_during_the_initialisation() -> None:
+    # Cut short during the initialisation, U holds only members with fitness <=
+    # gamma_max0; the GA must still recommend the best feasible candidate it found.
     ga = GA(3, seed=5, generations=3)
-    optimize(ga, QuadraticObjective(), None, 0)
+    res = optimize(ga, QuadraticObjective(), 48, 0, heldout_trials=0)
+    assert ga.phase == "init" and ga.best_fitness is not None and ga.best_fitness > 0.5
     U, f = ga.population
-    np.testing.assert_array_equal(ga.recommend(), U[int(np.argmax(f))])
+    assert f.size == 0 or f.max() <= 0.5
+    np.testing.assert_array_equal(res.x, ga.best_x)
+    assert res.gamma == ga.best_fitness
+    # After whole generations too: the incumbent, not U's elite.
+    ga = GA(3, seed=5, generations=3)
+    optimize(ga, QuadraticObjective(), None, 0, heldout_trials=0)
+    np.testing.assert_array_equal(ga.recommend(), ga.best_x)
 
 
 def test_bad_hyperparameters() -> None:

@@ -73,7 +73,7 @@ def _run(tmp_path: Path, objective: QuadraticObjective, budget: int = 200):
     rd = RunDir(tmp_path)
     opt = make_optimizer("ga", 3, seed=4, generations=3, population=4)
     cached = CachedObjective(objective, rd, "ga", source=opt, chunk_episodes=8)
-    res = optimize(opt, cached, budget, seed=9)
+    res = optimize(opt, cached, budget, seed=9, heldout_trials=0)
     return res, cached, rd
 
 
@@ -109,7 +109,7 @@ def test_replay_refuses_a_changed_run(tmp_path):
     opt = make_optimizer("ga", 3, seed=5, generations=3, population=4)  # another seed
     cached = CachedObjective(QuadraticObjective(trials=4), rd, "ga", source=opt)
     with pytest.raises(ResumeError, match="start a new run directory"):
-        optimize(opt, cached, 200, seed=9)
+        optimize(opt, cached, 200, seed=9, heldout_trials=0)
 
 
 def test_lock_refuses_a_second_process(tmp_path):
