@@ -594,6 +594,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         )
     if J.size == K and objective.dim != K:  # per-agent env: the same J for every agent
         J = np.tile(J, objective.dim // K)
+    try:
+        _writable_dir(out, "--out")  # before the simulation, not after it
+    except UsageError:
+        objective.close()
+        raise
     seeds = heldout_seeds(args.seed, args.trials)
     t0 = time.perf_counter()
     try:
@@ -601,7 +606,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     finally:
         objective.close()
     wall = time.perf_counter() - t0
-    _writable_dir(out, "--out")
     record = {
         "env_id": args.env,
         "env_kwargs": env_kwargs,
@@ -726,7 +730,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from optimizers.rundir import ResumeError, RunDirLocked
 
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, not at exit, so that a closed pipe is caught below
+        return code
     except (UsageError, ResumeError, RunDirLocked) as exc:
         print(f"flock-opt: error: {_one_line(exc)}", file=sys.stderr)
         return 2

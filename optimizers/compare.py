@@ -14,8 +14,8 @@ re-implemented. Layout of DIR:
     runs/LABEL/seedS/     one `flock-opt optimize` run directory per pair
     per_run.csv           one row per finished run
     summary.csv, summary.md   one row per optimiser (columns below)
-    convergence.png       best feasible gamma(1) against episodes: median over
-                          seeds with an IQR band, one line per optimiser
+    convergence.png       best feasible gamma(1) against episodes: each seed
+                          thin, the median over seeds thick, one colour per optimiser
 
 Fairness: every run gets the same budget in episodes (one 1600-frame flock
 observation), the same trials per evaluation and the same number of held-out
@@ -210,6 +210,9 @@ class RunSummary:
         weights: Recommended weights scaled to max 1.
         curve_episodes: (m,) episodes after each search evaluation.
         curve_best: (m,) best feasible search fitness so far, -inf before the first.
+        heldout_episodes: Episodes of the held-out re-evaluation (not in `episodes`).
+        generations: GA generations completed (0 = only the initialisation),
+            None for other optimisers or a GA cut short in its initialisation.
     """
 
     optimizer: str
@@ -226,6 +229,8 @@ class RunSummary:
     weights: tuple[float, ...]
     curve_episodes: npt.NDArray[np.int64]
     curve_best: npt.NDArray[np.float64]
+    heldout_episodes: int = 0
+    generations: int | None = None
 
 
 # --------------------------------------------------------------------- paths
@@ -489,6 +494,8 @@ def load_run(
         weights=tuple(float(v) for v in res["best_weights"]),
         curve_episodes=eps,
         curve_best=best,
+        heldout_episodes=int(res.get("heldout_episodes") or 0),
+        generations=len(res["generations"]) - 1 if res.get("generations") else None,
     )
 
 
@@ -524,10 +531,11 @@ def _policy_episodes(
 
 
 def _quantiles(values: Sequence[float]) -> tuple[float, float, float]:
-    """(q25, median, q75); -inf entries count as the lowest values, NaN where undefined."""
+    """(q25, median, q75); -inf and NaN (no gamma) count as the lowest, NaN where undefined."""
     a = np.asarray(values, dtype=np.float64)
     if a.size == 0:
         return math.nan, math.nan, math.nan
+    a = np.where(np.isnan(a), -np.inf, a)  # a run with nothing feasible ranks lowest
     with np.errstate(invalid="ignore"):
         q = np.percentile(a, [25, 50, 75])
     return tuple(float(v) if math.isfinite(v) else math.nan for v in q)  # type: ignore[return-value]
@@ -578,12 +586,22 @@ def optimizer_rows(cfg: CompareConfig, runs: Sequence[RunSummary]) -> list[dict[
                 "episodes_median": float(np.median([r.episodes for r in mine]))
                 if mine
                 else math.nan,
+                "episodes_min": min((r.episodes for r in mine), default=None),
+                "episodes_max": max((r.episodes for r in mine), default=None),
+                "heldout_episodes": max((r.heldout_episodes for r in mine), default=None),
+                "generations_median": _median_or_none([r.generations for r in mine]),
                 "best_seed": None if best is None else best.seed,
                 "best_gamma": None if best is None else best.gamma,
                 "best_weights": None if best is None else list(best.weights),
             }
         )
     return rows
+
+
+def _median_or_none(values: Sequence[int | None]) -> float | None:
+    """Median of the values that are not None (None if all are)."""
+    known = [v for v in values if v is not None]
+    return float(np.median(known)) if known else None
 
 
 def _cell(v: Any) -> str:
@@ -618,37 +636,49 @@ def _markdown(cfg: CompareConfig, rows: Sequence[dict[str, Any]], n_seeds: int) 
         + (f", env overrides {cfg.env_kwargs}" if cfg.env_kwargs else "")
         + ".\n\n"
         f"| optimiser | runs | held-out gamma median [IQR] | feasible | FC | break-up | "
-        f"episodes to gamma >= {thr:g} (reached) | episodes spent | wall median (s) | "
-        "best J (max 1) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|\n"
+        f"episodes to gamma >= {thr:g} (reached) | episodes spent [min, max] | "
+        "held-out episodes | GA generations | wall median (s) | best J (max 1) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in rows:
         is_policy = cfg.registry_name(r["optimizer"]) in POLICY_OPTIMIZERS
         name = r["optimizer"] + (" *" if is_policy else "")
         if not r["runs"]:
-            lines.append(f"| {name} | 0 | | | | | | | | |")
+            lines.append(f"| {name} | 0 | | | | | | | | | | |")
             continue
         thr_cell = (
             f"{r['episodes_to_threshold_median']:.0f}"
             if r["episodes_to_threshold_median"] is not None
             else "not reached"
         )
+        gamma = (
+            f"{r['gamma_median']:.4f} [{_num(r['gamma_q25'])}, {_num(r['gamma_q75'])}]"
+            if math.isfinite(r["gamma_median"])
+            else "none (no feasible J)"
+        )
+        gens = "" if r["generations_median"] is None else f"{r['generations_median']:g}"
         J = ", ".join(f"{v:.3f}" for v in r["best_weights"][:8])
         lines.append(
-            f"| {name} | {r['runs']} | {r['gamma_median']:.4f} "
-            f"[{r['gamma_q25']:.4f}, {r['gamma_q75']:.4f}] | {r['feasible_rate']:.0%} | "
+            f"| {name} | {r['runs']} | {gamma} | {r['feasible_rate']:.0%} | "
             f"{r['fc_mean']:.3f} | {r['breakup_mean']:.3f} | {thr_cell} "
-            f"({r['reached']}/{r['runs']}) | {r['episodes_median']:.0f} | "
+            f"({r['reached']}/{r['runs']}) | {r['episodes_median']:.0f} "
+            f"[{r['episodes_min']}, {r['episodes_max']}] | {r['heldout_episodes']} | {gens} | "
             f"{r['wall_median_s']:.0f} | ({J}) |"
         )
     foot = (
-        "\n\nfeasible: share of runs whose recommendation had no collision and no "
+        "\n\nColumns. held-out gamma: the median over seeds [quartiles] of each run's "
+        "recommendation (its best feasible candidate) re-evaluated on held-out trials no "
+        "search evaluation used; a run with no feasible candidate has no gamma and ranks "
+        "lowest. feasible: share of runs whose recommendation had no collision and no "
         "breaking-up in any held-out trial; FC, break-up: mean held-out rates. "
         "Episodes to the threshold: median over runs of the episodes spent at the first "
-        "feasible search evaluation with fitness >= the threshold (a run that never got "
-        "there counts as infinity). Episodes spent: median over runs (the budget plus the "
-        "overshoot of the last batch; for RL plus its evaluation episodes). best J: the "
+        "feasible search evaluation with fitness >= the threshold (a search fitness, biased "
+        "upwards; a run that never got there counts as infinity). Episodes spent: median "
+        "[min, max] over runs of the search's episodes, 95-100% of the budget (the last "
+        "batch is trimmed; for RL its evaluation episodes included); the held-out episodes "
+        "are extra. GA generations: median generations the GA completed (0 = only its "
+        "initialisation; empty = still initialising when the budget ran out). best J: the "
         "run with the highest held-out gamma.\n"
     )
     if any(cfg.registry_name(r["optimizer"]) in POLICY_OPTIMIZERS for r in rows):
@@ -660,6 +690,10 @@ def _markdown(cfg: CompareConfig, rows: Sequence[dict[str, Any]], n_seeds: int) 
             "(linearly in the step-equivalent episodes spent).\n"
         )
     return head + "\n".join(lines) + foot
+
+
+def _num(v: float) -> str:
+    return f"{v:.4f}" if math.isfinite(v) else "none"
 
 
 def anytime_table(
@@ -709,21 +743,34 @@ def _curve_percentiles(
 
 
 def _anytime_markdown(cfg: CompareConfig, runs: Sequence[RunSummary]) -> str:
-    points, table = anytime_table(cfg, runs)
-    if not table:
-        return ""
+    points = [round(f * cfg.budget_episodes) for f in (1 / 8, 1 / 4, 1 / 2, 1)]
     lines = [
         "",
-        "Best feasible search gamma(1) so far (median over seeds; biased upwards, the "
-        "maximum of noisy estimates) after a share of the budget:",
+        "Best feasible search gamma(1) so far after a share of the budget (biased upwards, "
+        "the maximum of noisy estimates): the median over the seeds that had a feasible "
+        "evaluation by then, with (k/m) when only k of the m seeds had one; none (0/m) "
+        "when no seed had.",
         "",
         "| optimiser | " + " | ".join(f"{p} episodes" for p in points) + " |",
         "|---|" + "---|" * len(points),
     ]
-    for label, med in table.items():
-        cells = " | ".join("" if not math.isfinite(v) else f"{v:.4f}" for v in med)
-        lines.append(f"| {label} | {cells} |")
-    return "\n".join(lines) + "\n"
+    rows = 0
+    for label in cfg.labels:
+        mine = [r for r in runs if r.optimizer == label]
+        if not mine:
+            continue
+        rows += 1
+        curves = convergence_curves(mine, points)  # (m, len(points)), -inf = none yet
+        cells = []
+        for j in range(len(points)):
+            ok = curves[np.isfinite(curves[:, j]), j]
+            k, m = ok.size, len(mine)
+            if k == 0:
+                cells.append(f"none (0/{m})")
+            else:
+                cells.append(f"{float(np.median(ok)):.4f}" + ("" if k == m else f" ({k}/{m})"))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n" if rows else ""
 
 
 def convergence_curves(runs: Sequence[RunSummary], grid: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -750,11 +797,10 @@ def convergence_curves(runs: Sequence[RunSummary], grid: npt.ArrayLike) -> npt.N
 def plot_convergence(
     cfg: CompareConfig, runs: Sequence[RunSummary], path: Path, n_grid: int = 201
 ) -> Path:
-    """convergence.png: median best feasible gamma(1) vs episodes, IQR band, per optimiser.
+    """convergence.png: best feasible gamma(1) vs episodes per optimiser (`plots`).
 
-    Where fewer than half (median) or a quarter (band) of the runs have a
-    feasible evaluation yet, or beyond the optimiser's last evaluation, the
-    curve is not drawn.
+    Each seed's curve thin, the median over seeds thick where at least half
+    the seeds had a feasible evaluation; every optimiser is in the legend.
 
     Args:
         cfg: The comparison.
@@ -765,30 +811,30 @@ def plot_convergence(
     Returns:
         The path written.
     """
-    import matplotlib
+    from optimizers import plots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = plots.compare_convergence_figure(
+        *_convergence_curves_per_label(cfg, runs, n_grid), cfg.threshold, cfg.env_id
+    )
+    return plots.save(fig, path)
 
+
+def _convergence_curves_per_label(
+    cfg: CompareConfig, runs: Sequence[RunSummary], n_grid: int = 201
+) -> tuple[list[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]], npt.NDArray[Any]]:
+    """([(label, curves (m, g) NaN beyond each run's end, last episodes)], grid)."""
     top = max([cfg.budget_episodes, *(int(r.curve_episodes.max(initial=0)) for r in runs)])
     grid = np.linspace(0, top, n_grid)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for name, mine, q in _curve_percentiles(cfg, runs, grid, (25, 50, 75)):
-        # Not beyond the optimiser's last recorded evaluation.
-        last = max(int(r.curve_episodes.max(initial=0)) for r in mine)
-        q[:, grid > last] = np.nan
-        (line,) = ax.plot(grid, q[1], label=f"{name} ({len(mine)} seeds)")
-        ax.fill_between(grid, q[0], q[2], color=line.get_color(), alpha=0.2, lw=0)
-    ax.axhline(1.0 / 3.0, color="grey", ls="--", lw=0.8, label="isotropy 1/3")
-    ax.axhline(cfg.threshold, color="grey", ls=":", lw=0.8, label=f"threshold {cfg.threshold:g}")
-    ax.set_xlabel("simulated episodes (1600-frame observations)")
-    ax.set_ylabel("best feasible search gamma(1)")
-    ax.set_title(f"{cfg.env_id}: median over seeds, IQR band", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    out = []
+    for label in cfg.labels:
+        mine = [r for r in runs if r.optimizer == label]
+        if not mine:
+            continue
+        curves = convergence_curves(mine, grid)
+        last = np.array([int(r.curve_episodes.max(initial=0)) for r in mine])
+        curves[grid[None, :] > last[:, None]] = np.nan  # not beyond a run's last evaluation
+        out.append((label, curves, last))
+    return out, grid
 
 
 def summarize(cfg: CompareConfig, out: str | Path) -> list[RunSummary]:
@@ -822,6 +868,8 @@ def summarize(cfg: CompareConfig, out: str | Path) -> list[RunSummary]:
             "wall_seconds": r.wall_seconds,
             "episodes_to_threshold": r.episodes_to_threshold,
             "best_weights": list(r.weights),
+            "heldout_episodes": r.heldout_episodes,
+            "generations": r.generations,
         }
         for r in runs
     ]

@@ -7,9 +7,9 @@ so `Progress` writes one line
     ga: generation 3 done, 680/3240 episodes, 84 evaluations, 95 s, best feasible 0.8512
 
 after each completed generation of an optimiser that keeps generation records
-(the GA), and otherwise after every `every` evaluations (default: about 20
-lines per run), with the elapsed time and the best feasible search fitness
-so far. Nothing is printed with `quiet`.
+(the GA), and after every `every` evaluations (default: about 20 lines per
+run; so a long GA initialisation is not silent either), with the elapsed time
+and the best feasible search fitness so far. Nothing is printed with `quiet`.
 """
 
 from __future__ import annotations
@@ -104,15 +104,12 @@ class Progress:
             if best is not None:
                 self._bar.set_postfix_str(f"best {best:.4f}", refresh=True)
             return
-        if generations is not None:
-            if len(generations) == self._generations:
-                return
+        what = ""
+        if generations is not None and len(generations) != self._generations:
             self._generations = len(generations)
             what = f"generation {generations[-1]['generation']} done, "
-        else:
-            if evaluations - self._last_line < self.every:
-                return
-            what = ""
+        elif evaluations - self._last_line < self.every:
+            return
         self._last_line = evaluations
         self.line(what, episodes, evaluations, best)
 

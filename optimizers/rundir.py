@@ -370,14 +370,10 @@ class RunDir:
         Returns:
             Paths of the files written.
         """
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from optimizers import plots
 
         rows = list(self.read_history(repair=False) if rows is None else rows)
         search = [r for r in rows if r.stage == "search"]
-        written: list[Path] = []
 
         # Convergence: best feasible fitness so far against episodes.
         eps, best = [], []
@@ -388,60 +384,12 @@ class RunDir:
             if math.isfinite(current):
                 eps.append(r.episodes)
                 best.append(current)
-        fig, ax = plt.subplots(figsize=(6, 4))
-        if eps:
-            ax.step(eps, best, where="post", label="best feasible gamma(1)")
-            if heldout is not None:
-                ax.errorbar(
-                    [eps[-1]],
-                    [heldout[0]],
-                    yerr=[1.96 * heldout[1]],
-                    fmt="o",
-                    color="C3",
-                    capsize=3,
-                    label="recommendation, held-out (95% CI)",
-                )
-        ax.axhline(1.0 / 3.0, color="grey", lw=0.8, ls="--", label="isotropy 1/3")
-        ax.set_xlabel("simulated episodes")
-        ax.set_ylabel("best feasible fitness gamma(1)")
-        ax.set_title(f"{title} convergence".strip())
-        ax.legend(loc="lower right")
-        fig.tight_layout()
-        path = self.path / "convergence.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
-
+        fig = plots.run_convergence_figure(eps, best, heldout, title)
+        written = [plots.save(fig, self.path / "convergence.png")]
         if generations:
-            g = [int(d["generation"]) for d in generations]
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for key, style in (("max", "-"), ("mean", "--"), ("min", ":")):
-                ax.plot(g, [float(d[key]) for d in generations], style, label=key)
-            ax.set_xlabel("generation")
-            ax.set_ylabel("gamma(1)")
-            ax.set_title(f"{title} gamma per generation".strip())
-            ax.legend()
-            fig.tight_layout()
-            path = self.path / "ga_gamma.png"
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
-            written.append(path)
-
-            best_x = np.array([np.asarray(d["best_x"], dtype=float) for d in generations])
-            scaled = best_x / np.max(best_x, axis=1, keepdims=True)
-            fig, ax = plt.subplots(figsize=(6, 4))
-            ax.plot(g, [float(d["max"]) for d in generations], "k-", label="maximum gamma")
-            for k in range(scaled.shape[1]):
-                ax.plot(g, scaled[:, k], label=f"J{k + 1} (max J = 1)")
-            ax.set_xlabel("generation")
-            ax.set_ylabel("value")
-            ax.set_title(f"{title} best J per generation".strip())
-            ax.legend()
-            fig.tight_layout()
-            path = self.path / "ga_weights.png"
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
-            written.append(path)
+            fig_g, fig_w = plots.ga_generation_figures(generations, title)
+            written.append(plots.save(fig_g, self.path / "ga_gamma.png"))
+            written.append(plots.save(fig_w, self.path / "ga_weights.png"))
         return written
 
 

@@ -1,0 +1,185 @@
+"""The figures of a run and of a comparison, built as matplotlib Figures (Agg, never shown).
+
+Each function builds one Figure and returns it; the caller saves and closes it
+(`save`). Keeping the drawing here, apart from the bookkeeping of
+`optimizers.rundir` and `optimizers.compare`, lets the tests read back what a
+figure holds: one labelled line per optimiser it names, the held-out marker
+outside the legend, whole-number generation ticks.
+
+    run_convergence_figure   best feasible search gamma(1) against episodes,
+                             and the recommendation's held-out gamma
+    ga_generation_figures    the GA's min / mean / max gamma(1) and best J per generation
+    compare_convergence_figure  median best feasible gamma(1) over seeds per optimiser
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "compare_convergence_figure",
+    "ga_generation_figures",
+    "run_convergence_figure",
+    "save",
+]
+
+ISOTROPY = 1.0 / 3.0
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; no display is needed or wanted
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save(fig: Any, path: Path) -> Path:
+    """Write the figure (legends outside the axes included) and close it."""
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    _pyplot().close(fig)
+    return path
+
+
+def _legend_outside(ax: Any) -> None:
+    """The legend to the right of the axes, where it hides no data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+
+
+def run_convergence_figure(
+    episodes: Sequence[int],
+    best: Sequence[float],
+    heldout: tuple[float, float] | None,
+    title: str,
+) -> Any:
+    """Best feasible search fitness so far against episodes, and the held-out headline.
+
+    Args:
+        episodes: (m,) episodes after each search evaluation since the first feasible one.
+        best: (m,) best feasible fitness gamma(1) so far at those episodes.
+        heldout: (gamma, sem) of the recommendation on held-out trials, drawn at
+            the last episode with a 95% interval; None to leave it out.
+        title: Title prefix.
+
+    Returns:
+        The Figure.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if len(episodes):
+        ax.step(episodes, best, where="post", label="best feasible search gamma(1)")
+    else:
+        ax.plot([], [], label="no feasible search evaluation")
+    if heldout is not None and math.isfinite(heldout[0]):
+        x = episodes[-1] if len(episodes) else 0
+        ax.errorbar(
+            [x],
+            [heldout[0]],
+            yerr=[1.96 * heldout[1]],
+            fmt="o",
+            color="C3",
+            capsize=3,
+            label="recommendation, held-out (95% CI)",
+        )
+    ax.axhline(ISOTROPY, color="grey", lw=0.8, ls="--", label="isotropy 1/3")
+    ax.set_xlabel("simulated episodes")
+    ax.set_ylabel("gamma(1)")
+    ax.set_title(f"{title} convergence".strip(), fontsize=10)
+    _legend_outside(ax)
+    return fig
+
+
+def ga_generation_figures(generations: Sequence[dict[str, Any]], title: str) -> tuple[Any, Any]:
+    """The GA's per-generation records: (gamma figure, best-J figure).
+
+    Args:
+        generations: Records with keys "generation", "min", "mean", "max"
+            (fitness of U) and "best_x" (the best J of U).
+        title: Title prefix.
+
+    Returns:
+        (fig_gamma, fig_weights), with whole-number generation ticks.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    plt = _pyplot()
+    g = [int(d["generation"]) for d in generations]
+    fig_g, ax = plt.subplots(figsize=(6, 4))
+    for key, style in (("max", "-"), ("mean", "--"), ("min", ":")):
+        ax.plot(g, [float(d[key]) for d in generations], style, marker=".", label=f"{key} of U")
+    ax.set_xlabel("generation (0 = after the initialisation)")
+    ax.set_ylabel("gamma(1)")
+    ax.set_title(f"{title} gamma per generation".strip(), fontsize=10)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    _legend_outside(ax)
+
+    best_x = np.array([np.asarray(d["best_x"], dtype=float) for d in generations])
+    scaled = best_x / np.max(best_x, axis=1, keepdims=True)
+    fig_w, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(g, [float(d["max"]) for d in generations], "k-", marker=".", label="maximum gamma")
+    for k in range(scaled.shape[1]):
+        ax.plot(g, scaled[:, k], marker=".", label=f"J{k + 1} (max J = 1)")
+    ax.set_xlabel("generation (0 = after the initialisation)")
+    ax.set_ylabel("value")
+    ax.set_title(f"{title} best J of U per generation".strip(), fontsize=10)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    _legend_outside(ax)
+    return fig_g, fig_w
+
+
+def compare_convergence_figure(
+    curves: Sequence[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]],
+    grid: npt.NDArray[np.float64],
+    threshold: float,
+    title: str,
+) -> Any:
+    """Best feasible search gamma(1) against episodes, one colour per optimiser.
+
+    Every optimiser gets a legend entry and at least one line: the median over
+    its seeds (thick) where at least half of them had a feasible evaluation,
+    and each seed's own curve (thin) so that an optimiser whose median is
+    undefined (e.g. 1 of 2 seeds never feasible) is still drawn. An optimiser
+    with no feasible evaluation at all is named in the legend as such.
+
+    Args:
+        curves: (label, per-run curves (m, g) with -inf before the first
+            feasible evaluation and NaN beyond the run's last evaluation,
+            last episode of each run (m,)) per optimiser.
+        grid: (g,) the episode grid.
+        threshold: gamma of the threshold line.
+        title: Title.
+
+    Returns:
+        The Figure.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, (label, runs, _last) in enumerate(curves):
+        color = f"C{i % 10}"
+        finite = np.where(np.isfinite(runs), runs, np.nan)
+        n_feasible = int(np.sum(np.any(np.isfinite(runs), axis=1)))
+        m = runs.shape[0]
+        if n_feasible == 0:
+            ax.plot([], [], color=color, label=f"{label} ({m} seeds): no feasible evaluation")
+            continue
+        for row in finite:
+            ax.plot(grid, row, color=color, lw=0.7, alpha=0.45)
+        with np.errstate(invalid="ignore"):
+            med = np.percentile(np.where(np.isnan(runs), -np.inf, runs), 50, axis=0)
+        med = np.where(np.isfinite(med) & np.any(~np.isnan(runs), axis=0), med, np.nan)
+        note = "" if n_feasible == m else f", {n_feasible}/{m} seeds feasible"
+        ax.plot(grid, med, color=color, lw=2.0, label=f"{label} (median of {m} seeds{note})")
+    ax.axhline(ISOTROPY, color="grey", ls="--", lw=0.8, label="isotropy 1/3")
+    ax.axhline(threshold, color="grey", ls=":", lw=0.8, label=f"threshold {threshold:g}")
+    ax.set_xlabel("simulated episodes (1600-frame observations)")
+    ax.set_ylabel("best feasible search gamma(1) so far")
+    ax.set_title(f"{title}: thin lines = seeds, thick = median", fontsize=10)
+    _legend_outside(ax)
+    return fig
