@@ -6,13 +6,16 @@ black-box optimisers on the same terms they share the CLI, the run directory
 and result.json through one outward interface, `run_policy` (called by
 `flock-opt optimize` instead of `optimizers.driver.optimize`):
 
-- Budget, in the same currency: `budget` episodes = `budget x T` env steps
-  (T = params.n_samples = 80 steps of 20 frames = one 1600-frame observation),
-  so `total_timesteps = budget x 80` on the default env. A terminated episode
-  (collision or breaking-up) is shorter; counting steps counts simulated
-  frames, so the cost in frames is what the budget bounds. PPO trains in whole
-  rollouts of n_steps x n_envs steps, so it overshoots by less than one rollout
-  (the CLI's defaults make a rollout at most 1024 steps, 12.8 episodes).
+- Budget, in the same currency: one episode = T env steps (T =
+  params.n_samples = 80 steps of 20 frames = one 1600-frame observation).
+  The `eval_episodes` evaluation episodes that give x are paid from the
+  budget, and training gets the rest: (budget - eval_episodes) x T steps,
+  rounded down to whole rollouts (PPO: n_steps x n_envs steps, n_steps a
+  whole number of episodes per env chosen so that little is cut; SAC: n_envs
+  steps), so that SB3's `learn` stops exactly there. A run spends 95-100% of
+  its budget (`_train_steps`). A terminated episode (collision or
+  breaking-up) is shorter; counting steps counts simulated frames, so the
+  cost in frames is what the budget bounds.
 - x, the recommendation: the trained policy's mean deterministic action over
   `eval_episodes` evaluation episodes (seeds of their own stream), clipped into
   the gene box [0.001, 0.999]. These episodes count in `episodes` too. The
@@ -89,6 +92,20 @@ class PolicyRun:
     stop: dict[str, Any]
     seen_seeds: tuple[int, ...] = field(default=())
     timesteps: int = 0
+
+
+def _episodes_per_rollout(episodes: int, n_envs: int, cap: int) -> int:
+    """Episodes k per env and rollout (1 <= k <= cap) that waste the fewest of `episodes`.
+
+    Training runs in whole rollouts of k x n_envs episodes; the larger k among
+    those that keep the most of the budget.
+    """
+    best_k, best_kept = 1, -1
+    for k in range(1, max(1, min(cap, episodes)) + 1):
+        kept = episodes // (k * n_envs) * (k * n_envs)
+        if kept >= best_kept:
+            best_k, best_kept = k, kept
+    return best_k
 
 
 def _largest_divisor_at_most(n: int, cap: int) -> int:
@@ -173,6 +190,27 @@ class _SB3Optimizer(Optimizer):
         """Algorithm keyword arguments for a run of `total_steps` steps."""
         raise NotImplementedError
 
+    def _rollout_steps(self, train_episodes: int, T: int) -> int:
+        """Steps of one rollout, the granularity of SB3's `learn` (subclasses)."""
+        return self.n_envs
+
+    def _train_steps(self, budget: int, T: int) -> int:
+        """Training steps of a run: the budget minus the evaluation episodes, whole rollouts.
+
+        Raises:
+            ValueError: If that leaves no whole rollout.
+        """
+        episodes = int(budget) - self.eval_episodes
+        R = self._rollout_steps(max(episodes, 0), T)
+        steps = max(episodes, 0) * T // R * R
+        if steps < 1:
+            raise ValueError(
+                f"{self.name}: a budget of {budget} episodes leaves no whole rollout of "
+                f"{R} steps after the {self.eval_episodes} evaluation episodes; raise "
+                "--budget-episodes or lower eval_episodes / n_envs"
+            )
+        return steps
+
     def _make_model(self, env: Any, total_steps: int, steps_per_episode: int) -> Any:
         sb3 = _require_sb3()
         cls = getattr(sb3, self.algorithm)
@@ -224,7 +262,7 @@ class _SB3Optimizer(Optimizer):
         register_envs()
         env_id, env_kwargs = objective.env_id, dict(objective.env_kwargs)
         T = int(objective.params.n_samples)
-        total_steps = int(budget) * T
+        total_steps = self._train_steps(int(budget), T)
         if objective.dim != self.dim:
             raise ValueError(f"optimizer dim {self.dim} != objective dim {objective.dim}")
         self.reward_n = int(objective.reward_n)
@@ -253,7 +291,9 @@ class _SB3Optimizer(Optimizer):
             recorder.restore(0)
             model = self._make_model(venv, total_steps, T)
         cb = recorder.callback()
-        chunk = max(1, self.checkpoint_episodes) * T
+        # Checkpoints after whole rollouts, so that each `learn` stops where asked.
+        R = int(getattr(model, "n_steps", 1)) * self.n_envs
+        chunk = max(R, self.checkpoint_episodes * T // R * R)
         first = done_steps == 0
         while done_steps < total_steps:
             steps = min(chunk, total_steps - done_steps)
@@ -446,17 +486,24 @@ class _EpisodeRecorder:
 class PPOOptimizer(_SB3Optimizer):
     """stable-baselines3 PPO (see the module docstring).
 
-    Rollouts of n_steps = min(1024, max(T, budget x T / n_envs // T x T)) steps
-    per env (whole episodes), mini-batches dividing the rollout (<= 128).
+    Rollouts of n_steps = k x T steps per env (whole episodes, at most 1024
+    steps; k chosen by `_episodes_per_rollout` to cut the least of the
+    budget), mini-batches dividing the rollout (<= 128).
     """
 
     name = "ppo"
     algorithm = "PPO"
 
+    def _rollout_steps(self, train_episodes: int, T: int) -> int:
+        if "n_steps" in self.algo_kwargs:
+            return int(self.algo_kwargs["n_steps"]) * self.n_envs
+        k = _episodes_per_rollout(train_episodes, self.n_envs, max(1, 1024 // T))
+        return k * T * self.n_envs
+
     def _model_kwargs(self, rollout_steps: int, total_steps: int) -> dict[str, Any]:
         T = rollout_steps
-        per_env = max(T, (total_steps // self.n_envs) // T * T)
-        n_steps = max(T, min(1024 // T * T or T, per_env))
+        # total_steps is whole rollouts (`_train_steps`): the same k divides it.
+        n_steps = self._rollout_steps(total_steps // T, T) // self.n_envs
         batch = _largest_divisor_at_most(n_steps * self.n_envs, 128)
         return {"n_steps": n_steps, "batch_size": batch, "n_epochs": 10}
 

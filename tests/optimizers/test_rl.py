@@ -18,10 +18,10 @@ from optimizers.rl import PPOOptimizer, SACOptimizer, register_rl
 TINY = ["--env-kwarg", "n_agents=20", "--env-kwarg", "n_samples=5"]
 
 
-def _run(out: Path, name: str, *extra: str) -> dict:
+def _run(out: Path, name: str, *extra: str, budget: int = 4) -> dict:
     code = main(
         [
-            "optimize", "--optimizer", name, "--budget-episodes", "4", "--seed", "1",
+            "optimize", "--optimizer", name, "--budget-episodes", str(budget), "--seed", "1",
             "--out", str(out), "--trials", "2", "--heldout-trials", "3", "--quiet",
             "--hp", "eval_episodes=2", "--hp", "checkpoint_episodes=2", "--hp", "n_envs=1",
             *TINY, *extra,
@@ -40,9 +40,9 @@ def test_policy_optimizer_tiny_budget(tmp_path, name):
     x = np.array(res["x"])
     assert x.shape == (3,) and np.all((x >= 0.001) & (x <= 0.999))
     assert max(res["best_weights"]) == pytest.approx(1.0)
-    # Budget in episodes: 4 episodes x 5 steps of training (+ one PPO rollout at most),
-    # plus the 2 evaluation episodes that give x.
-    assert 4 + 2 <= res["episodes"] <= 4 + 2 + 2
+    # Budget in episodes: the 2 evaluation episodes that give x are paid from the
+    # budget, training gets the other 2 x 5 steps, in whole rollouts.
+    assert res["episodes"] == 4
     assert (tmp_path / "model.zip").stat().st_size > 0
     with open(tmp_path / "history.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -52,12 +52,21 @@ def test_policy_optimizer_tiny_budget(tmp_path, name):
     assert res["evaluations"] == len(phases)
 
 
+@pytest.mark.parametrize("budget", [7, 48])
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_policy_optimizers_spend_95_to_100_percent_of_the_budget(tmp_path, name, budget):
+    res = _run(tmp_path, name, budget=budget)
+    assert 0.95 * budget <= res["episodes"] <= budget
+    state = json.loads((tmp_path / "rl_state.json").read_text())
+    assert state["timesteps"] == (res["episodes"] - 2) * 5  # training steps, T = 5
+
+
 def test_resume_after_training_reuses_the_checkpoint(tmp_path):
     first = _run(tmp_path, "ppo")
     # As if killed after training: no result, no evaluation or held-out rows.
     (tmp_path / "result.json").unlink()
     state = json.loads((tmp_path / "rl_state.json").read_text())
-    assert state["done"] and state["timesteps"] >= 20
+    assert state["done"] and state["timesteps"] == 2 * 5  # (4 - 2 evaluation episodes) x T
     again = _run(tmp_path, "ppo", "--resume")
     for r in (first, again):
         r.pop("wall_seconds")
