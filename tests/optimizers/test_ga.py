@@ -286,7 +286,7 @@ def test_recommend_is_the_incumbent_also_during_the_initialisation() -> None:
     ga = GA(3, seed=5, generations=3)
     res = optimize(ga, QuadraticObjective(), 48, 0, heldout_trials=0)
     assert ga.phase == "init" and ga.best_fitness is not None and ga.best_fitness > 0.5
-    U, f = ga.population
+    _, f = ga.population
     assert f.size == 0 or f.max() <= 0.5
     np.testing.assert_array_equal(res.x, ga.best_x)
     assert res.gamma == ga.best_fitness
