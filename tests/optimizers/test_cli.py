@@ -164,3 +164,34 @@ def test_console_script_exit_code(tmp_path):
         text=True, timeout=120,
     )  # fmt: skip
     assert help_.returncode == 0 and "optimize" in help_.stdout and "evaluate" in help_.stdout
+
+
+@pytest.mark.parametrize(
+    ("env", "reading", "fields"),
+    [
+        ("Flock-Topological-v0", "collision-free",
+         ["speed_rule=all_nc", "separation=inverse_distance", "r0_std=0.0"]),
+        ("Flock-Metric-v0", "paper", ["initial_spacing=uniform", "event_check=samples"]),
+    ],
+)  # fmt: skip
+def test_env_kwarg_reading_reaches_the_env(tmp_path, capsys, env, reading, fields):
+    def run(out: str, *kwargs: str) -> dict:
+        extra = [a for k in kwargs for a in ("--env-kwarg", k)]
+        weights = "0.19,0.895,1" if env == "Flock-Metric-v0" else "0.5,0.5,0.5,0.5"
+        argv = ["evaluate", "--env", env, "--weights", weights, "--trials", "3", "--nmax", "3",
+                "--out", str(tmp_path / out), "--json", *TINY, *extra]  # fmt: skip
+        assert main(argv) == 0
+        return json.loads(capsys.readouterr().out)
+
+    preset = run("preset", f"reading={reading}")
+    explicit = run("explicit", *fields)
+    assert preset["env_kwargs"] == {"n_agents": 20, "n_samples": 5, "reading": reading}
+    for key in ("gamma", "fc", "breakup_rate", "r3"):
+        assert preset[key] == explicit[key], key
+    from optimizers.objective import FlockObjective
+
+    params = FlockObjective(env, reading=reading, n_agents=20, n_samples=5).params
+    assert params.reading == reading
+    for f in fields:
+        key, value = f.split("=")
+        assert str(getattr(params, key)) == value or getattr(params, key) == float(value)
