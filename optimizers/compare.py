@@ -3,7 +3,7 @@
     flock-opt compare --optimizers ga,cmaes,sa,random,ppo[,LABEL:NAME] --seeds 5
         --budget-episodes K --env ID --out DIR [--first-seed 0] [--trials 8]
         [--heldout-trials 64] [--hp NAME.KEY=VALUE ...] [--env-kwarg KEY=VALUE ...]
-        [--threshold 0.75] [--backend B] [--workers W] [--quiet]
+        [--threshold 0.75] [--backend B] [--workers W] [--ray-address ADDR] [--quiet]
 
 Every (optimiser, seed) pair is one ordinary `flock-opt optimize` run, made by
 calling `optimizers.cli.main(["optimize", ...])` in this process: the same
@@ -951,6 +951,11 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--backend", choices=("local", "process", "ray"), default="local")
     p.add_argument("--workers", type=int, default=2, help="process/ray workers (2)")
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="Ray cluster of every run (with --backend ray; default a local Ray)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars or summaries")
     p.set_defaults(func=cmd_compare)
 
@@ -977,12 +982,31 @@ def config_from_args(args: argparse.Namespace) -> CompareConfig:
     )
 
 
+def _connect_ray(args: argparse.Namespace) -> None:
+    """Join the Ray cluster of --ray-address once; every run's Ray backend then uses it."""
+    address = getattr(args, "ray_address", None)
+    if not address:
+        return
+    if args.backend != "ray":
+        raise CompareError("--ray-address needs --backend ray")
+    from optimizers.backends import check_ray_address
+
+    try:
+        check_ray_address(address)
+        import ray
+    except (ConnectionError, ValueError, ImportError) as exc:
+        raise CompareError(str(exc)) from exc
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run `flock-opt compare`; returns the exit code (print summary.md unless --quiet)."""
     from optimizers.cli import UsageError
 
     try:
         cfg = config_from_args(args)
+        _connect_ray(args)
         run_compare(cfg, args.out, quiet=args.quiet, backend=args.backend, workers=args.workers)
     except CompareError as exc:
         raise UsageError(str(exc)) from exc

@@ -180,3 +180,14 @@ def test_rl_rows_are_placed_in_the_budget_currency() -> None:
     assert cmp._policy_episodes(rows, eps * 3, spent=4).tolist() == (eps * 3).tolist()
     ask_tell = [SimpleNamespace(phase="init")] * 3
     assert cmp._policy_episodes(ask_tell, np.array([8, 16, 24]), 24).tolist() == [8, 16, 24]
+
+
+def test_ray_address_is_checked_before_any_run(tmp_path: Path, capsys) -> None:
+    argv = ["--optimizers", "random", "--out", str(tmp_path / "x"), "--budget-episodes", "8",
+            "--quiet", "--ray-address", "127.0.0.1:6379"]  # fmt: skip
+    assert cmp.main(argv) == 2
+    assert "--ray-address needs --backend ray" in capsys.readouterr().err
+    pytest.importorskip("ray")
+    assert cmp.main([*argv[:-1], "127.0.0.1:1", "--backend", "ray"]) == 2
+    assert "cannot reach a Ray cluster" in capsys.readouterr().err
+    assert not (tmp_path / "x" / "runs").exists()
