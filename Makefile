@@ -17,13 +17,21 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[rl,ray,dev]"
 	touch $(STAMP)
 
-# The main job on defaults: the paper's Case 3 weights on 32 trials, then the GA
-# against CMA-ES at an equal budget of 240 episodes on 2 seeds, judged on 32
-# held-out trials (runs/demo/summary.md; re-running reuses finished runs).
+# The main job on defaults: the paper's Case 3 weights on 32 trials, then the
+# paper's GA against CMA-ES at an equal budget of 960 episodes (4 trials per
+# evaluation) on 2 seeds, judged on 32 held-out trials (runs/demo/summary.md;
+# re-running reuses finished runs). 960 episodes is where the GA has finished
+# its initialisation (at most 20 rounds x 10 candidates x 4 trials = 800
+# episodes) and run a few generations. It takes about 3-4 minutes on a quiet
+# 2-core machine (README.md).
+DEMO_BUDGET ?= 960
 demo: $(STAMP)
 	$(BIN)/python -m flock_env.demo
-	$(BIN)/flock-opt compare --optimizers ga,cmaes --seeds 2 --budget-episodes 240 \
-		--heldout-trials 32 --out runs/demo
+	@echo
+	@echo "flock-opt demo: the paper's GA against CMA-ES, $(DEMO_BUDGET) episodes per run, 4 trials per evaluation, seeds 0 and 1."
+	@echo "Each run recommends its best feasible candidate; the table's headline is that candidate's gamma(1) on 32 held-out trials."
+	$(BIN)/flock-opt compare --optimizers ga,cmaes --seeds 2 --budget-episodes $(DEMO_BUDGET) \
+		--trials 4 --heldout-trials 32 --out runs/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
