@@ -81,7 +81,7 @@ def run_ga(
             initial["fitness"] = f.tolist()
 
     try:
-        res = optimize(opt, objective, None, run_seed, callbacks=[callback])
+        res = optimize(opt, objective, None, run_seed, callbacks=[callback], heldout_trials=0)
     finally:
         bar.close()
     out: dict[str, Any] = {
