@@ -135,7 +135,8 @@ def test_budget_aware_defaults() -> None:
     cfg = cmp.CompareConfig(optimizers=("sa", "random", "ga", "x:sa"), seeds=(0,),
                             env_id="Flock-Metric-v0", budget_episodes=800, trials=8,
                             hyperparameters={"x": {"n_chains": 4}})  # fmt: skip
-    assert cfg.run_hyperparameters("sa") == {"n_steps": 12}  # 800 // (8 chains x 8 trials)
+    # ceil(800 / (8 chains x 8 trials)); the driver trims the 13th step to the budget.
+    assert cfg.run_hyperparameters("sa") == {"n_steps": 13}
     assert cfg.run_hyperparameters("x") == {"n_chains": 4, "n_steps": 25}
     assert cfg.run_hyperparameters("random") == {"batch_size": cmp.RANDOM_BATCH}
     assert cfg.run_hyperparameters("ga") == {}
@@ -179,3 +180,14 @@ def test_rl_rows_are_placed_in_the_budget_currency() -> None:
     assert cmp._policy_episodes(rows, eps * 3, spent=4).tolist() == (eps * 3).tolist()
     ask_tell = [SimpleNamespace(phase="init")] * 3
     assert cmp._policy_episodes(ask_tell, np.array([8, 16, 24]), 24).tolist() == [8, 16, 24]
+
+
+def test_ray_address_is_checked_before_any_run(tmp_path: Path, capsys) -> None:
+    argv = ["--optimizers", "random", "--out", str(tmp_path / "x"), "--budget-episodes", "8",
+            "--quiet", "--ray-address", "127.0.0.1:6379"]  # fmt: skip
+    assert cmp.main(argv) == 2
+    assert "--ray-address needs --backend ray" in capsys.readouterr().err
+    pytest.importorskip("ray")
+    assert cmp.main([*argv[:-1], "127.0.0.1:1", "--backend", "ray"]) == 2
+    assert "cannot reach a Ray cluster" in capsys.readouterr().err
+    assert not (tmp_path / "x" / "runs").exists()
