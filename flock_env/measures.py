@@ -289,17 +289,27 @@ def _hull_distance(x: FloatArray) -> FloatArray:
     return out.reshape((*lead, n_agents))
 
 
-def _gamma_from_directions(u: FloatArray, centres: BoolArray, vhat: FloatArray) -> FloatArray:
-    """gamma_t from directions u (..., N, 3), centres (..., N), Vhat (..., 3); NaN if dropped."""
+def _smallest_axis(u: FloatArray, centres: BoolArray) -> tuple[FloatArray, BoolArray]:
+    """W (..., 3) of M (eq:M) from directions u (..., N, 3) over centres (..., N).
+
+    Also returns whether M is regular (...): at least 3 directions and distinct
+    smallest eigenvalues.
+    """
     w = centres & np.any(u != 0.0, axis=-1)  # centres with a defined direction
     count = np.sum(w, axis=-1)
     m = np.einsum("...i,...ia,...ib->...ab", w.astype(np.float64), u, u)
     m = m / np.maximum(count, 1)[..., None, None]  # eq:M, trace 1 when count > 0
     lam, vec = np.linalg.eigh(m)  # ascending eigenvalues
     w_vec = vec[..., :, 0]  # W: eigenvector of the smallest eigenvalue
-    g = np.minimum(np.sum(w_vec * vhat, axis=-1) ** 2, 1.0)  # eq:defgamma
     regular = (lam[..., 1] - lam[..., 0]) > EIG_RTOL * np.maximum(lam[..., 2], _TINY)
-    ok = (count >= 3) & regular & np.any(vhat != 0.0, axis=-1)
+    return w_vec, (count >= 3) & regular
+
+
+def _gamma_from_directions(u: FloatArray, centres: BoolArray, vhat: FloatArray) -> FloatArray:
+    """gamma_t from directions u (..., N, 3), centres (..., N), Vhat (..., 3); NaN if dropped."""
+    w_vec, regular = _smallest_axis(u, centres)
+    g = np.minimum(np.sum(w_vec * vhat, axis=-1) ** 2, 1.0)  # eq:defgamma
+    ok = regular & np.any(vhat != 0.0, axis=-1)
     return np.where(ok, g, np.nan)
 
 
@@ -457,6 +467,28 @@ def gamma_profile(
     x, v = _as_xv(X, V)
     k = _check_order(n_max, x.shape[-2], "n_max")
     return gamma(x, v, list(range(1, k + 1)), border)
+
+
+def anisotropy_axis(X: npt.ArrayLike, n: int = 1) -> FloatArray:
+    """W of gamma_t(n) with every agent a centre (border "none"), for drawing the flock's frame.
+
+    W is the unit eigenvector of the smallest eigenvalue of M (paper eq:M), so
+    ``gamma(X, V, n) == (W . unit(mean V))**2``. Its sign is arbitrary (W is an axis).
+
+    Args:
+        X: Positions, shape (..., N, 3), in m.
+        n: Neighbour order, 1 <= n <= N - 1.
+
+    Returns:
+        Dimensionless unit vectors, shape (..., 3); NaN where M is irregular (the
+        samples `gamma` drops for that reason).
+    """
+    x = _as_points(X, min_agents=2)
+    k = _check_order(n, x.shape[-2])
+    _, idx = _knn(x, k)
+    u = _neighbour_directions(x, idx[..., k - 1])
+    w_vec, regular = _smallest_axis(u, np.ones(x.shape[:-1], dtype=bool))
+    return np.where(regular[..., None], w_vec, np.nan)
 
 
 def polarization(V: npt.ArrayLike) -> FloatArray:

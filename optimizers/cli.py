@@ -57,11 +57,17 @@ SUBCOMMANDS: list[str] = [
     "optimizers.cli:add_evaluate_parser",
     "optimizers.compare:add_parser",
     "optimizers.reproduce:add_parser",
+    "optimizers.view:add_parser",
 ]
 
 #: Optimisers `optimize` knows (the registry may hold more; see `_optimizer_names`).
 OPTIMIZERS: tuple[str, ...] = ("ga", "cmaes", "sa", "random", "ppo", "sac")
 DEFAULT_ENV = "Flock-Metric-v0"
+
+
+def _view() -> Any:
+    """optimizers.view (the `view` command and `--record`), imported on use."""
+    return importlib.import_module("optimizers.view")
 
 
 class UsageError(ValueError):
@@ -191,6 +197,7 @@ def add_optimize_parser(subparsers: Any) -> None:
         help="env argument or model parameter override (repeatable), e.g. n_agents=50",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    _view().add_record_argument(p, "the held-out evaluation of the recommendation")
     p.set_defaults(func=cmd_optimize)
 
 
@@ -352,6 +359,13 @@ def _optimize(args: argparse.Namespace, rundir: Any) -> int:
         "generations": generations,
     }
     rundir.write_result(result)
+    if args.record:  # an episode of the recommended J next to result.json (optimizers.view)
+        _view().record_trials(
+            rundir.path, params=objective.params, weights=x, seeds=hs, count=args.record,
+            env_id=config["env_id"], n_max=objective.n_max, border=objective.border,
+            headline={"held-out gamma(1)": held.gamma, "FC": held.fc},
+            command="flock-opt " + " ".join(getattr(args, "argv", [])),
+        )  # fmt: skip
     try:
         rundir.plot(
             generations=generations,
@@ -434,6 +448,7 @@ def add_evaluate_parser(subparsers: Any) -> None:
     p.add_argument("--workers", type=_int, default=None)
     p.add_argument("--ray-address", default=None)
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE")
+    _view().add_record_argument(p, "the evaluation")
     p.set_defaults(func=cmd_evaluate)
 
 
@@ -490,6 +505,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         json.dump(record, fh, indent=2)
         fh.write("\n")
     _plot_evaluation(stats, out, title=f"{args.env} J={','.join(f'{v:g}' for v in args.weights)}")
+    if args.record:  # the first trials once more, recorded (optimizers.view)
+        _view().record_trials(
+            out, params=objective.params, weights=J, seeds=seeds, count=args.record,
+            env_id=args.env, n_max=args.nmax, border=objective.border,
+            headline={f"gamma(1) over {stats.trials} trials": float(stats.gamma[0]),
+                      "FC": stats.fc, "breaking-up rate": stats.breakup_rate},
+            command="flock-opt " + " ".join(getattr(args, "argv", [])),
+        )  # fmt: skip
     if args.json:
         print(json.dumps(record))
     else:

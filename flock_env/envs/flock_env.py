@@ -17,7 +17,9 @@ from flock_env.params import FlockParams, MetricParams, TopologicalParams
 ObsType = npt.NDArray[np.float32]
 ActType = npt.NDArray[np.float32]
 
-RENDER_MODES: list[str] = ["human", "rgb_array"]
+RENDER_MODES: list[str] = ["human", "rgb_array"]  # shared with the vector env
+#: The single env's modes: also "html", the viewer page of the episode so far.
+ENV_RENDER_MODES: list[str] = [*RENDER_MODES, "html"]
 RENDER_FPS: int = 10  # one step is 0.1 s of flight: 10 fps is real time
 
 
@@ -111,7 +113,8 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     - `border="none"`: "none", "sphere" or "hanisch" (SPEC section 6).
     - `check_collision=True`, `check_breakup=True`: which events terminate.
     - `termination_reward=None`: reward of a terminated step; None is -n_samples.
-    - `render_mode=None`: "rgb_array" (an (H, W, 3) uint8 3D view) or "human".
+    - `render_mode=None`: "rgb_array" (an (H, W, 3) uint8 3D view), "human", or
+      "html" (render() returns the viewer page of the episode so far, a string).
     - `params=None`: a full MetricParams / TopologicalParams.
     - any model parameter, overriding it: n_agents, body_length, wing_span, R0,
       speed, density, eta, frame_rate, speed_variance, breakup_radius,
@@ -129,7 +132,10 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     - v0: Initial version.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ENV_RENDER_MODES,
+        "render_fps": RENDER_FPS,
+    }
 
     def __init__(
         self,
@@ -159,9 +165,9 @@ class FlockEnv(gym.Env[ObsType, ActType]):
             termination_reward=termination_reward,
             **overrides,
         )
-        if render_mode is not None and render_mode not in RENDER_MODES:
+        if render_mode is not None and render_mode not in ENV_RENDER_MODES:
             raise ValueError(
-                f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}"
+                f"render_mode must be None or one of {ENV_RENDER_MODES}, got {render_mode!r}"
             )
         self.render_mode = render_mode
         self.params: MetricParams | TopologicalParams = self.settings.params
@@ -170,6 +176,7 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         self._core = FlockBatch(self.settings, 1)
         self._idx = np.zeros(1, dtype=np.intp)
         self._renderer: FlockRenderer | None = None
+        self._episode: Any = None  # the EnvEpisode recorder of render_mode="html"
         self._has_reset = False
 
     # ------------------------------------------------------------------ state
@@ -224,6 +231,10 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         info = _scalar_info(self._core.infos(self._idx), 0)
         if self.render_mode == "human":
             self.render()
+        elif self.render_mode == "html":
+            from flock_env.envs.record_episode import EnvEpisode
+
+            self._episode = EnvEpisode(self, seed=seed)
         return obs, info
 
     def step(self, action: npt.ArrayLike) -> tuple[ObsType, float, bool, bool, dict[str, Any]]:
@@ -247,6 +258,8 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         info = _scalar_info(self._core.infos(self._idx), 0)
         if self.render_mode == "human":
             self.render()
+        elif self._episode is not None:
+            self._episode.step(action)
         return (
             obs,
             float(result.reward[0]),
@@ -261,10 +274,20 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         n = self.settings.reward_n
         return f"{name}  t = {t:.1f} s  gamma_t({n}) = {self._core.gamma[0, n - 1]:.3f}"
 
-    def render(self) -> npt.NDArray[np.uint8] | None:
-        """Draw the flock: an (H, W, 3) uint8 array ("rgb_array"), a window ("human"), or None."""
+    def render(self) -> npt.NDArray[np.uint8] | str | None:
+        """Draw the flock: an (H, W, 3) uint8 array ("rgb_array"), a window ("human"), or None.
+
+        "html" returns the text of the viewer page (`flock_env.viewer`) of the
+        episode so far (RuntimeError before the first step).
+        """
         if self.render_mode is None:
             return None
+        if self.render_mode == "html":
+            if self._episode is None or self._episode.steps == 0:
+                raise RuntimeError('render_mode="html" draws the steps so far: step the env first')
+            from flock_env.viewer import page_html
+
+            return page_html(self._episode.recording())
         if self._renderer is None:
             self._renderer = FlockRenderer(self.params.break_radius)
         X, V = self._core.X[0], self._core.V[0]
