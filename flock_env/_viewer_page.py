@@ -30,7 +30,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   #play { width: 84px; font-size: 13px; padding: 3px 6px; }
   #time { font-variant-numeric: tabular-nums; min-width: 190px; }
   #main { display: flex; gap: 8px; padding: 8px 16px; }
-  #scene { flex: 3 1 0; height: 600px; min-width: 420px; background: #fff;
+  #view3d { flex: 3 1 0; height: 600px; min-width: 420px; background: #fff;
            border: 1px solid #e3e6ec; }
   #side { flex: 2 1 0; min-width: 320px; display: flex; flex-direction: column; gap: 8px; }
   #timeline { height: 340px; background: #fff; border: 1px solid #e3e6ec; }
@@ -60,7 +60,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
 </div>
 <div id="error"></div>
 <div id="main">
-  <div id="scene"></div>
+  <div id="view3d"></div>
   <div id="side">
     <div id="timeline"></div>
     <div id="events"></div>
@@ -219,7 +219,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     const label = COLOURS.find((c) => c[0] === state.colour)[1];
     const hot = involved(b, i).map((a) => POS.get(a));
     const vh = arr(b, "vhat").subarray(3 * i, 3 * i + 3), W = arr(b, "W").subarray(3 * i, 3 * i + 3);
-    const A = 0.55 * HW;
+    const A = 0.85 * HW;  // long enough to stand out of the flock
     const size = ND > 400 ? 2.5 : 4;
     return [
       { type: "scatter3d", mode: "markers", name: "agents", x, y, z,
@@ -326,7 +326,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   }
 
   // ------------------------------------------------------------------ drawing
-  const SCENE = $("scene"), TL = $("timeline");
+  const SCENE = $("view3d"), TL = $("timeline");
   function drawScene() { return Plotly.react(SCENE, sceneTraces(), sceneLayout(), CONFIG); }
   function drawTimeline() { return Plotly.react(TL, timelineTraces(), timelineLayout(), CONFIG); }
   function label() {

@@ -98,7 +98,7 @@ class Event:
 
     @property
     def name(self) -> str:
-        """ "collision" or "break-up"."""
+        """The event's name: "collision" or "break-up"."""
         return "collision" if self.kind == COLLISION else "break-up"
 
 
@@ -136,7 +136,7 @@ class Recording:
 
     @property
     def model(self) -> str:
-        """ "metric" or "topological"."""
+        """The model's name: "metric" or "topological"."""
         return "topological" if isinstance(self.params, TopologicalParams) else "metric"
 
     @property

@@ -124,8 +124,8 @@ def _nan_to_none(a: npt.ArrayLike) -> list[Any]:
 
 
 def _range(a: FloatArray) -> list[float]:
-    """A robust colour range: the 1st to 99th percentile (a flat range is widened)."""
-    lo, hi = (float(v) for v in np.percentile(a, [1.0, 99.0]))
+    """A robust colour range: the 5th to 95th percentile (a flat range is widened)."""
+    lo, hi = (float(v) for v in np.percentile(a, [5.0, 95.0]))
     if not hi > lo:
         lo, hi = lo - 0.5, hi + 0.5
     return [lo, hi]

@@ -1,0 +1,86 @@
+"""The viewer page in a real browser (headless Chromium): it draws, the slider moves the agents.
+
+Skipped, with the reason, only where playwright or Chromium is missing; under CI
+(CI=true) a missing browser is an error, because .ci/run installs it.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from flock_env.params import MetricParams
+from flock_env.record import record_episode
+from flock_env.viewer import write_page
+from tests.browser import chromium, drawn_positions, move_slider, open_viewer, why_no_browser
+
+REASON = why_no_browser()
+if REASON is not None and os.environ.get("CI") == "true":
+    pytest.fail(f"CI must run the browser test, but: {REASON}", pytrace=False)
+pytestmark = pytest.mark.skipif(REASON is not None, reason=str(REASON))
+pytest.importorskip("plotly", reason="the viewer inlines plotly.js (pip install 'flock-opt[dev]')")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with chromium() as context:
+        yield context
+
+
+@pytest.fixture(scope="module")
+def colliding(tmp_path_factory):
+    """A 60-agent metric flock that collides (strong cohesion, weak separation), 2 s."""
+    p = MetricParams(n_agents=60, n_samples=20)
+    rec = record_episode(p, (1.0, 0.1, 0.05), [5], n_max=5, env_id="Flock-Metric-v0")
+    path = write_page(rec, tmp_path_factory.mktemp("viewer") / "colliding.html")
+    return rec, path
+
+
+def _recorded(rec, i):
+    X = rec.X[i, 0]
+    return X - X.mean(axis=0)
+
+
+def test_slider_moves_the_agents_to_the_recorded_positions(browser, colliding) -> None:
+    rec, path = colliding
+    page, errors, _ = open_viewer(browser, path)
+    drawn = {}
+    for i in (3, 15):
+        move_slider(page, i)
+        xyz = np.array(drawn_positions(page)).T  # (N, 3)
+        np.testing.assert_allclose(xyz, _recorded(rec, i), atol=1e-4)
+        drawn[i] = xyz
+        assert page.inner_text("#time").startswith(f"t = {rec.times[i]:.2f} s")
+    assert np.abs(drawn[3] - drawn[15]).max() > 0.1  # the agents moved
+    assert errors == []
+    page.close()
+
+
+def test_page_has_no_errors_and_the_screenshot_is_not_blank(browser, colliding, tmp_path) -> None:
+    from PIL import Image
+
+    rec, path = colliding
+    page, errors, _ = open_viewer(browser, path)
+    first = next(e for e in rec.events)
+    i = int(np.searchsorted(rec.frame, first.frame))  # first recorded frame at or after it
+    move_slider(page, i)
+    circled = page.evaluate("document.getElementById('view3d').data[2].x.length")
+    assert circled == len(first.agents)  # the agents of the collision are highlighted
+    page.click("#play")
+    page.wait_for_function(f"window.flockViewer.frame > {i}")  # play advances the time
+    page.click("#play")
+    page.select_option("#colour", "speed")
+    page.select_option("#rank", "3")
+    shot = tmp_path / "viewer.png"
+    page.screenshot(path=str(shot))
+    scene = tmp_path / "scene.png"
+    page.locator("#view3d").screenshot(path=str(scene))
+    assert errors == []
+    for png in (shot, scene):
+        img = np.asarray(Image.open(png).convert("RGB")).reshape(-1, 3)
+        colours, counts = np.unique(img, axis=0, return_counts=True)
+        assert len(colours) > 50, f"{png.name} has only {len(colours)} colours"
+        assert counts.max() / counts.sum() < 0.95, f"{png.name} is one colour"
+    page.close()
