@@ -55,6 +55,7 @@ def main() -> None:
     ap.add_argument("--screenshot", default=None, help="save a screenshot of the first case")
     ap.add_argument("--page", default=None, help="only open this page (and screenshot it)")
     ap.add_argument("--frame", type=int, default=40, help="slider position of the screenshot")
+    ap.add_argument("--zoom", action="store_true", help="tick the page's zoom box first")
     args = ap.parse_args()
     reason = why_no_browser()
     if reason:
@@ -63,6 +64,8 @@ def main() -> None:
     with chromium() as context:
         if args.page:
             page, errors, seconds = open_viewer(context, args.page)
+            if args.zoom:
+                page.check("#zoom")
             move_slider(page, args.frame)
             page.wait_for_timeout(300)
             if args.screenshot:

@@ -33,7 +33,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   #view3d { flex: 3 1 0; height: 600px; min-width: 420px; background: #fff;
            border: 1px solid #e3e6ec; }
   #side { flex: 2 1 0; min-width: 320px; display: flex; flex-direction: column; gap: 8px; }
-  #timeline { height: 340px; background: #fff; border: 1px solid #e3e6ec; }
+  #timeline { height: 420px; background: #fff; border: 1px solid #e3e6ec; }
   #events { font-size: 12px; max-height: 250px; overflow-y: auto; background: #fff;
             border: 1px solid #e3e6ec; padding: 6px 8px; }
   #events button { font-size: 12px; margin: 1px 0; text-align: left; border: none;
@@ -56,6 +56,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   <span id="time">t = 0.00 s</span>
   <label>flock <select id="flock"></select></label>
   <label>colour <select id="colour"></select></label>
+  <label title="fit the box to the flock at this time instead of the whole episode"><input id="zoom" type="checkbox"> zoom</label>
   <label>&gamma;<sub>t</sub>(n), n = <select id="rank"></select></label>
 </div>
 <div id="error"></div>
@@ -106,7 +107,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   const STIMES = META.sample_frames.map((f) => f / FR);
   const TMAX = TIMES[NF - 1];
   const POS = new Map(DRAWN.map((a, i) => [a, i]));
-  const state = { flock: 0, frame: 0, colour: "dn", n: META.n_max > 1 ? META.n_max : 1,
+  const state = { flock: 0, frame: 0, colour: "dn", zoom: false, n: META.n_max > 1 ? META.n_max : 1,
                   playing: false, timer: null };
   if (META.rank > 1) state.n = META.rank;
 
@@ -203,12 +204,21 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     }
     return [...out].filter((a) => POS.has(a));
   }
+  function boxHalfWidth() {  // the episode's box, or with "zoom" the flock's radius now
+    if (!state.zoom) return HW;
+    const i = state.frame, Y = arr(state.flock, "Y").subarray(i * ND * 3, (i + 1) * ND * 3);
+    let r2 = 0;
+    for (let a = 0; a < ND; a++) {
+      r2 = Math.max(r2, Y[3 * a] ** 2 + Y[3 * a + 1] ** 2 + Y[3 * a + 2] ** 2);
+    }
+    return Math.max(1.15 * Math.sqrt(r2), 4 * META.body_length);
+  }
   function sceneTraces() {
-    const b = state.flock, i = state.frame;
+    const b = state.flock, i = state.frame, BOX = boxHalfWidth();
     const Y = arr(b, "Y").subarray(i * ND * 3, (i + 1) * ND * 3);
     const H = arr(b, "H").subarray(i * ND * 3, (i + 1) * ND * 3);
     const x = new Array(ND), y = new Array(ND), z = new Array(ND);
-    const hx = [], hy = [], hz = [], L = 0.1 * HW;
+    const hx = [], hy = [], hz = [], L = 0.1 * BOX;
     for (let a = 0; a < ND; a++) {
       x[a] = Y[3 * a]; y[a] = Y[3 * a + 1]; z[a] = Y[3 * a + 2];
       hx.push(x[a], x[a] + L * H[3 * a], null);
@@ -219,7 +229,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     const label = COLOURS.find((c) => c[0] === state.colour)[1];
     const hot = involved(b, i).map((a) => POS.get(a));
     const vh = arr(b, "vhat").subarray(3 * i, 3 * i + 3), W = arr(b, "W").subarray(3 * i, 3 * i + 3);
-    const A = 0.85 * HW;  // long enough to stand out of the flock
+    const A = 0.85 * BOX;  // long enough to stand out of the flock
     const size = ND > 400 ? 2.5 : 4;
     return [
       { type: "scatter3d", mode: "markers", name: "agents", x, y, z,
@@ -243,15 +253,15 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
         hoverinfo: "name", line: { color: "#2e7d32", width: 7, dash: "solid" } },
     ];
   }
-  const axis = (t) => ({ range: [-HW, HW], title: { text: t }, autorange: false,
+  const axis = (t, w) => ({ range: [-w, w], title: { text: t }, autorange: false,
                          backgroundcolor: "#f6f7fa", showbackground: true, zeroline: false });
-  const sceneLayout = () => ({
+  const sceneLayout = (w = boxHalfWidth()) => ({
     uirevision: "keep", margin: { l: 0, r: 0, t: 24, b: 0 },
     title: { text: "agents relative to the centre of mass (camera follows it)",
              font: { size: 12 }, x: 0.02, y: 0.985 },
     legend: { x: 0.01, y: 0.95, bgcolor: "rgba(255,255,255,0.7)", font: { size: 11 } },
-    scene: { aspectmode: "cube", xaxis: axis("x \u2212 x<sub>c</sub> (m)"), yaxis: axis("y \u2212 y<sub>c</sub> (m)"),
-             zaxis: axis("z \u2212 z<sub>c</sub> (m)"),
+    scene: { aspectmode: "cube", xaxis: axis("x \u2212 x<sub>c</sub> (m)", w),
+             yaxis: axis("y \u2212 y<sub>c</sub> (m)", w), zaxis: axis("z \u2212 z<sub>c</sub> (m)", w),
              camera: { eye: { x: 1.35, y: 1.35, z: 0.85 } } },
   });
   const CONFIG = { responsive: true, displaylogo: false };
@@ -368,6 +378,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   $("play").addEventListener("click", () => play(!state.playing));
   $("flock").addEventListener("change", (e) => setFlock(e.target.value));
   $("colour").addEventListener("change", (e) => setColour(e.target.value));
+  $("zoom").addEventListener("change", (e) => { state.zoom = e.target.checked; drawScene(); });
   $("rank").addEventListener("change", (e) => { state.n = Number(e.target.value); header(); drawTimeline(); });
   document.addEventListener("keydown", (e) => {
     if (e.target.tagName === "SELECT") return;
@@ -382,7 +393,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     `gamma sampled every ${META.sample_every} frames, border "${META.border}". ` +
     `Drawn: ${ND} of ${META.n_agents} agents` +
     (META.subsample > 1 ? ` (every ${META.subsample}th agent plus those in events); ` : "; ") +
-    `measurements use all agents. The box is 1.15 x the flock's largest radius (at most ` +
+    `measurements use all agents. Without zoom the box is 1.15 x the flock's largest radius (at most ` +
     `1.1 R_break, R_break = ${META.break_radius.toFixed(2)} m): agents leaving it have broken up. ` +
     `Agents in an event are circled at the first recorded frame at or after it. plotly.js ${META.plotly_version}.`;
 

@@ -200,7 +200,8 @@ def page_html(
         arrays.extend(fa[k] for k in names)
         flocks.append(
             {
-                "seed": rec.seeds[b],
+                # A string: seeds go up to 2^64, beyond JavaScript's exact integers.
+                "seed": None if rec.seeds[b] is None else str(rec.seeds[b]),
                 "arrays": {k: base + i for i, k in enumerate(names)},
                 "gamma": [_nan_to_none(rec.gamma[:, b, k]) for k in range(n_max)],
                 "range": {"speed": _range(fa["speed"]), "dn": _range(fa["dn"])},

@@ -509,7 +509,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         _view().record_trials(
             out, params=objective.params, weights=J, seeds=seeds, count=args.record,
             env_id=args.env, n_max=args.nmax, border=objective.border,
-            headline={f"gamma(1) over {stats.trials} trials": float(stats.gamma[0]),
+            headline={f"gamma(1), {stats.trials} trial(s)": float(stats.gamma[0]),
                       "FC": stats.fc, "breaking-up rate": stats.breakup_rate},
             command="flock-opt " + " ".join(getattr(args, "argv", [])),
         )  # fmt: skip

@@ -43,7 +43,7 @@ def test_page_is_self_contained_and_holds_the_recording(tmp_path) -> None:
         np.testing.assert_allclose(Y, rec.X[:, b] - com, atol=1e-4)
         gamma = np.array(meta["flocks"][b]["gamma"], dtype=float)
         np.testing.assert_allclose(gamma, rec.gamma[:, b].T, atol=1e-6)
-        assert meta["flocks"][b]["seed"] == [3, 4][b]
+        assert meta["flocks"][b]["seed"] == str([3, 4][b])
     path = write_page(rec, tmp_path / "v.html")
     assert path.read_text(encoding="utf-8") == page
 

@@ -71,6 +71,10 @@ def test_page_has_no_errors_and_the_screenshot_is_not_blank(browser, colliding, 
     page.click("#play")
     page.wait_for_function(f"window.flockViewer.frame > {i}")  # play advances the time
     page.click("#play")
+    box = "document.getElementById('view3d').layout.scene.xaxis.range[1]"
+    whole = page.evaluate(box)
+    page.check("#zoom")  # the box shrinks to the collapsed flock
+    page.wait_for_function(f"{box} < {whole}")
     page.select_option("#colour", "speed")
     page.select_option("#rank", "3")
     shot = tmp_path / "viewer.png"
