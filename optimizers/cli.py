@@ -57,6 +57,7 @@ SUBCOMMANDS: list[str] = [
     "optimizers.cli:add_evaluate_parser",
     "optimizers.compare:add_parser",
     "optimizers.reproduce:add_parser",
+    "optimizers.nu:add_parser",
 ]
 
 #: Optimisers `optimize` knows (the registry may hold more; see `_optimizer_names`).
