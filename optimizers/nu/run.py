@@ -279,7 +279,13 @@ def run_nu(
             if owned:
                 objective.close()
         samples = load_samples(rundir, config)
-        analysis = analyse(samples, resolutions=resolutions, n_boot=bootstrap, seed=config.seed)
+        analysis = analyse(
+            samples,
+            resolutions=resolutions,
+            n_boot=bootstrap,
+            seed=config.seed,
+            support=config.support,
+        )
         _write_samples(rundir.path / SAMPLES, samples)
         rundir.write_json(
             RESULT,

@@ -54,6 +54,7 @@ __all__ = [
     "Samples",
     "analyse",
     "gamma_c",
+    "reweighted",
     "survival",
 ]
 
@@ -159,12 +160,13 @@ def _interval(values: Sequence[float | None]) -> dict[str, Any]:
     v = np.array([x for x in values if x is not None], dtype=np.float64)
     missing = len(values) - v.size
     if v.size < 2:
-        return {"ci_low": None, "ci_high": None, "sd": None, "undefined": missing}
+        return {"ci_low": None, "ci_high": None, "sd": None, "mean": None, "undefined": missing}
     lo, hi = np.percentile(v, [2.5, 97.5])
     return {
         "ci_low": float(lo),
         "ci_high": float(hi),
         "sd": float(np.std(v, ddof=1)),
+        "mean": float(np.mean(v)),
         "undefined": missing,
     }
 
@@ -199,6 +201,44 @@ def _replicate(
     return g, feasible[idx]
 
 
+def reweighted(s: Samples, source: str, resolutions: Sequence[float]) -> dict[str, dict[str, Any]]:
+    """The feasible fraction and gamma_c under the other supports' ray measures.
+
+    Self-normalised importance weights w = ray_density(J, target) /
+    ray_density(J, source) (optimizers.nu.sampler) turn the sample of `source`
+    into one of `target`; no new simulation. ess is the effective sample size
+    (sum w)^2 / sum w^2.
+
+    Args:
+        s: The samples, drawn on `source`.
+        source: Their support.
+        resolutions: Resolutions r of gamma_c.
+
+    Returns:
+        Per target support {"feasible", "ess", "gamma_c": {r: value}}.
+    """
+    from optimizers.nu.sampler import SUPPORTS, ray_density
+
+    mean, _ = s.gamma_stats()
+    feas = s.feasible
+    out: dict[str, dict[str, Any]] = {}
+    order = np.argsort(-mean)
+    for target in SUPPORTS:
+        w = ray_density(s.J, target) / ray_density(s.J, source)
+        w = w / w.sum()
+        ess = float(1.0 / np.sum(w**2))
+        # nu_w(>= g) over the J sorted by gamma, descending: the weight of the
+        # feasible J with gamma_J >= g.
+        cum = np.cumsum(np.where(feas[order], w[order], 0.0))
+        gcs: dict[str, float | None] = {}
+        for r in resolutions:
+            # The 1e-12 keeps summed weights of exactly r (e.g. 4 x 1/400) below r.
+            above = np.flatnonzero((cum > r + 1e-12) & feas[order])
+            gcs[repr(r)] = float(mean[order][above[0]]) if above.size and r * ess >= 1 else None
+        out[target] = {"feasible": float(np.sum(w[feas])), "ess": ess, "gamma_c": gcs}
+    return out
+
+
 @dataclass(frozen=True)
 class Analysis:
     """Everything `flock-opt nu` reports about one set of samples (JSON via `to_dict`).
@@ -216,6 +256,8 @@ class Analysis:
         by_trials: per prefix T' <= T: {"trials", "feasible", "gamma_c", "late_failure"}.
         feasible_gamma: mean, SD and max of gamma_J over the feasible J.
         bootstrap: Number of bootstrap replicates.
+        supports: The feasible fraction and gamma_c re-weighted to each support
+            (`reweighted`), an estimate without new simulations.
     """
 
     M: int
@@ -233,6 +275,7 @@ class Analysis:
     by_trials: list[dict[str, Any]]
     feasible_gamma: dict[str, float | None]
     bootstrap: int
+    supports: dict[str, dict[str, Any]]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the fields."""
@@ -287,6 +330,7 @@ def analyse(
     seed: int = 0,
     bin_width: float = 0.02,
     prefixes: Sequence[int] = TRIAL_PREFIXES,
+    support: str = "cube",
 ) -> Analysis:
     """The full report of `flock-opt nu` on a set of samples.
 
@@ -298,6 +342,7 @@ def analyse(
             bands).
         bin_width: Width of the density's bins in gamma.
         prefixes: T' of the trials study (those <= T are used).
+        support: The support the J were drawn on (for `reweighted`).
 
     Returns:
         The Analysis.
@@ -370,4 +415,5 @@ def analyse(
             "max": float(gf.max()) if gf.size else None,
         },
         bootstrap=int(n_boot),
+        supports=reweighted(s, support, resolutions),
     )

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.stats import binomtest
 
-from optimizers.nu.stats import Samples, analyse, gamma_c, survival
+from optimizers.nu.stats import Samples, analyse, gamma_c, reweighted, survival
 from optimizers.reproduce.common import rate
 
 Z = 1.96  # the z of rate(); scipy uses norm.ppf(0.975) = 1.959964
@@ -113,3 +113,15 @@ def test_unresolved_resolution_is_reported_not_invented():
     assert not math.isnan(a.feasible["p"])
     with pytest.raises(ValueError, match="resolutions"):
         analyse(s, resolutions=(1.5,), n_boot=10)
+
+
+def test_reweighting_to_the_own_support_changes_nothing():
+    s = _synthetic(seed=6)
+    g, _ = s.gamma_stats()
+    out = reweighted(s, "cube", (0.01, 0.1))
+    assert out["cube"]["feasible"] == pytest.approx(s.feasible.mean())
+    assert out["cube"]["ess"] == pytest.approx(s.M)
+    for r in (0.01, 0.1):
+        assert out["cube"]["gamma_c"][repr(r)] == gamma_c(g, s.feasible, r)
+    # The synthetic feasibility depends on J1 only; the simplex measure moves it.
+    assert out["simplex"]["feasible"] != pytest.approx(s.feasible.mean(), abs=1e-3)
