@@ -88,6 +88,7 @@ def _config(args: argparse.Namespace) -> Any:
                     f"--resume: {key}={value!r} differs from the run's {recorded.get(key)!r} "
                     "(config.json); drop the option or use another --out"
                 )
+        recorded.pop("command", None)
         return NuConfig.from_dict(recorded)
     try:
         return NuConfig(**{k: v for k, v in given.items() if v is not None})

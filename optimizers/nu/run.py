@@ -1,7 +1,7 @@
 """One nu(gamma) run: sample J, simulate them in seed blocks, record, resume, analyse.
 
 A run directory (optimizers.rundir.RunDir) holds:
-    config.json   the `NuConfig` (written once at the start),
+    config.json   the `NuConfig` and the command that started the run (written once),
     history.csv   one row per J with its per-trial gamma(1), collision and
                   breaking-up flags and seeds, appended and fsynced after every
                   block (`CachedObjective`: a kill loses at most the block in flight),
@@ -220,8 +220,11 @@ def run_nu(
     """
     rundir = RunDir(out)
     with rundir.lock():
+        first_command = command
         if rundir.exists():
-            old = NuConfig.from_dict(rundir.read_config())
+            recorded = rundir.read_config()
+            first_command = str(recorded.pop("command", ""))
+            old = NuConfig.from_dict(recorded)
             if old != config:
                 diff = {
                     k: (v, getattr(config, k))
@@ -252,7 +255,7 @@ def run_nu(
                     f"{objective.dim} weights per candidate (a per-agent env)"
                 )
             if not rundir.exists():
-                rundir.write_config(config.to_dict())
+                rundir.write_config({**config.to_dict(), "command": command})
             J = sample_weights(config.samples, K, config.seed, config.support)
             total = config.samples * config.trials
             prog = _Progress(total, quiet, f"nu {config.env_id}")
@@ -293,7 +296,8 @@ def run_nu(
                 "config": config.to_dict(),
                 "analysis": analysis.to_dict(),
                 "meta": {
-                    "command": command,
+                    "command": first_command,
+                    "last_command": command,
                     "episodes": total,
                     "wall_seconds_all_sessions": wall,
                     "simulated_this_session": cached.evaluated,
