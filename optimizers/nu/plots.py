@@ -193,7 +193,7 @@ def _phase_panels(
 def _phase(path: Path, config: Any, s: Samples) -> None:
     K = s.J.shape[1]
     if K == 3:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+        fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
         sc = _phase_panels((axes[0], axes[1]), s, np.ones(s.M, dtype=bool), mark=True)
         axes[0].legend(fontsize=7, loc="lower right", markerscale=1.5)
         axes[0].set_title("outcome over the T trials", fontsize=9)
@@ -203,7 +203,7 @@ def _phase(path: Path, config: Any, s: Samples) -> None:
         # Topological: slices by tertiles of J4/J3 (global cohesion / separation).
         r4 = s.J[:, 3] / s.J[:, 2]
         cuts = np.quantile(r4, [0.0, 1 / 3, 2 / 3, 1.0])
-        fig, axes = plt.subplots(2, 3, figsize=(15, 9), squeeze=False)
+        fig, axes = plt.subplots(2, 3, figsize=(15, 9), squeeze=False, layout="constrained")
         sc = None
         for c in range(3):
             hi_ok = r4 <= cuts[c + 1] if c == 2 else r4 < cuts[c + 1]
