@@ -108,8 +108,6 @@ class _Progress:
         self.start: int | None = None
 
     def __call__(self, episodes: int) -> None:
-        if self.start is None:
-            self.start = episodes
         if self.bar is not None:
             self.bar.n = min(episodes, self.total)
             self.bar.refresh()
@@ -267,6 +265,7 @@ def run_nu(
                 progress=prog,
                 chunk_episodes=config.block * config.trials,
             )
+            prog.start = cached.episodes  # the ETA counts this session's episodes only
             try:
                 for k in range(config.n_blocks):
                     lo = k * config.block
