@@ -63,6 +63,7 @@ SUBCOMMANDS: list[str] = [
     "optimizers.compare:add_parser",
     "optimizers.reproduce:add_parser",
     "optimizers.view:add_parser",
+    "optimizers.nu:add_parser",
 ]
 
 #: Optimisers `optimize` knows (the registry may hold more; see `_optimizer_names`).
