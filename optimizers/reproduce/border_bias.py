@@ -137,7 +137,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
     }
     figures: list[str] = []
     n = payload["n"]
-    with common.figure(settings, "border_bias", 1, 2, figsize=(11, 4), written=figures) as (
+    with common.figure(settings, settings.stem(FILE), 1, 2, figsize=(11, 4), written=figures) as (
         _fig,
         (a0, a1),
     ):
@@ -171,5 +171,5 @@ def run(settings: common.Settings) -> dict[str, Any]:
             a.set_ylabel("gamma(n)")
             a.legend(fontsize=7)
     payload["figures"] = figures
-    common.write_json(settings, FILE, payload, timer.seconds)
+    common.write_json(settings, settings.stem(FILE), payload, timer.seconds)
     return payload

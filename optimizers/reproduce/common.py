@@ -38,11 +38,20 @@ import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from flock_env import measures
 from flock_env.dynamics import initial_state
-from flock_env.observation import run_observation
+from flock_env.observation import advance_interval
 from flock_env.params import FlockParams, MetricParams, TopologicalParams
 
 Array = npt.NDArray[np.float64]
+
+#: Border methods measured by default on every simulated run (SPEC section 6 and
+#: docs/MODEL.md): the plain gamma, SPEC's sphere extraction, and the reading
+#: that removes the agents outside the sphere.
+DEFAULT_BORDERS: tuple[str, ...] = ("none", "sphere", "sphere_only")
+
+#: Separates a target's file stem from the suffix of its env kwargs and tag.
+STEM_SEP = "__"
 
 #: gamma of isotropic neighbour directions.
 ISOTROPIC = 1.0 / 3.0
@@ -83,6 +92,18 @@ class Settings:
         batch: Flocks simulated per call of the batched simulation.
         progress: Show tqdm progress bars on stderr.
         command: The command line, recorded in every JSON file.
+        env_kwargs: Overrides applied to each model whose parameters accept
+            them (`--env-kwarg`, e.g. reading=paper reaches the metric model
+            only, reading=collision-free the topological one); a key no model
+            accepts is an error. A target run with env kwargs writes its files
+            under a stem with a suffix naming them (`stem`), so that the runs
+            of several readings sit side by side in one directory.
+        borders: Border methods of gamma measured on the same simulated runs;
+            the first is the headline (and the GA's fitness border unless
+            `fitness_border` says otherwise).
+        fitness_border: Border of the GA fitness; None = borders[0].
+        tag: Extra file-stem suffix (e.g. to keep GA runs of other seeds apart).
+        baselines: Optimisers run at the GA's budget beside the topological GA.
     """
 
     out: Path
@@ -98,6 +119,11 @@ class Settings:
     batch: int = 128
     progress: bool = True
     command: str = ""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    borders: tuple[str, ...] = DEFAULT_BORDERS
+    fitness_border: str | None = None
+    tag: str = ""
+    baselines: tuple[str, ...] = ("cmaes", "sa")
 
     def __post_init__(self) -> None:
         """Check the values and name the wrong one."""
@@ -123,9 +149,57 @@ class Settings:
             ):
                 raise ValueError(f"{name} must be None or an integer >= 1, got {value!r}")
         object.__setattr__(self, "out", Path(self.out))
+        object.__setattr__(self, "borders", tuple(self.borders))
+        from flock_env.measures import BORDERS
+
+        if not self.borders:
+            raise ValueError("borders must name at least one border method")
+        for b in (*self.borders, *([self.fitness_border] if self.fitness_border else [])):
+            if b not in BORDERS:
+                raise ValueError(f"border must be one of {BORDERS}, got {b!r}")
+        if len(set(self.borders)) != len(self.borders):
+            raise ValueError(f"borders must not repeat, got {self.borders!r}")
+        if self.tag and not re.fullmatch(r"[A-Za-z0-9.=+-]+", self.tag):
+            raise ValueError(f"tag must be letters, digits and . = + -, got {self.tag!r}")
+        # Which model takes which env kwarg: each key goes to every model that
+        # accepts it (name and value); a key no model accepts is an error.
+        routed: dict[str, dict[str, Any]] = {"metric": {}, "topological": {}}
+        for key, value in self.env_kwargs.items():
+            errors = []
+            for model in routed:
+                try:
+                    model_params(model, self, **{key: value})
+                except ValueError as exc:
+                    errors.append(f"{model}: {exc}")
+                else:
+                    routed[model][key] = value
+            if not any(key in r for r in routed.values()):
+                raise ValueError(f"--env-kwarg {key}={value!r} fits no model ({'; '.join(errors)})")
+        object.__setattr__(self, "_routed", routed)
         # Fail now, not an hour later, on a bad parameter override.
-        model_params("metric", self)
-        model_params("topological", self)
+        model_params("metric", self, **routed["metric"])
+        model_params("topological", self, **routed["topological"])
+
+    def model_kwargs(self, model: str) -> dict[str, Any]:
+        """The env kwargs that reach `model` ("metric" or "topological")."""
+        return dict(self._routed[model])  # type: ignore[attr-defined]
+
+    def stem(self, file: str) -> str:
+        """A target's file stem with the suffix of the env kwargs and the tag.
+
+        E.g. "table3" with reading=paper -> "table3__reading-paper"; no env kwargs
+        and no tag -> "table3" (the SPEC reading's files keep their names).
+        """
+        parts = [f"{k}-{v}" for k, v in sorted(self.env_kwargs.items())]
+        if self.tag:
+            parts.append(self.tag)
+        clean = [re.sub(r"[^A-Za-z0-9.=+-]", "", p) for p in parts]
+        return f"{file}{STEM_SEP}{'_'.join(clean)}" if clean else file
+
+    @property
+    def reading_label(self) -> str:
+        """Human label of the env kwargs, e.g. "reading=paper" ("defaults" if none)."""
+        return ", ".join(f"{k}={v}" for k, v in sorted(self.env_kwargs.items())) or "defaults"
 
     @property
     def side(self) -> int:
@@ -141,11 +215,14 @@ class Settings:
         d = asdict(self)
         d["out"] = str(self.out)
         d["side_trials"] = self.side
+        d["routed_env_kwargs"] = self._routed  # type: ignore[attr-defined]
         return d
 
 
 def model_params(model: str, settings: Settings, **extra: Any) -> FlockParams:
-    """The model's parameters: the paper's defaults, then settings.params, then extra.
+    """The model's parameters: the paper's defaults, settings.params, the env kwargs, extra.
+
+    The env kwargs are those of `settings.env_kwargs` that this model accepts.
 
     Args:
         model: "metric" or "topological".
@@ -161,10 +238,16 @@ def model_params(model: str, settings: Settings, **extra: Any) -> FlockParams:
     cls = {"metric": MetricParams, "topological": TopologicalParams}.get(model)
     if cls is None:
         raise ValueError(f"model must be 'metric' or 'topological', got {model!r}")
+    routed = getattr(settings, "_routed", {}).get(model, {})
     try:
-        return cls().replace(**{**settings.params, **extra})
+        return cls().replace(**{**settings.params, **routed, **extra})
     except TypeError as exc:
         raise ValueError(str(exc)) from exc
+
+
+def params_dict(params: FlockParams) -> dict[str, Any]:
+    """The resolved parameters as a JSON-ready dict (what a run really used)."""
+    return asdict(params)
 
 
 def experiment_seeds(seed: int, tag: str, trials: int) -> list[int]:
@@ -202,17 +285,32 @@ def initial_states(params: FlockParams, seeds: Sequence[int]) -> tuple[Array, ..
 
 
 @dataclass(frozen=True)
-class Trials:
-    """M observed trials (flocks) of one weight vector.
+class BorderGamma:
+    """gamma(n) of M trials under one border method.
 
     Attributes:
-        seeds: The M trial seeds.
         gamma: (M, n_max) each trial's gamma(n), the mean of its valid samples
             (NaN where every sample was dropped).
         sample_mean: (n_max,) mean of gamma_t(n) over every valid sample of every trial.
         sample_sd: (n_max,) standard deviation (ddof=1) of those samples.
         dropped: (n_max,) dropped samples summed over trials.
-        collided: (M,) at least one collision.
+    """
+
+    gamma: Array
+    sample_mean: Array
+    sample_sd: Array
+    dropped: npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class Trials:
+    """M observed trials (flocks) of one weight vector.
+
+    Attributes:
+        seeds: The M trial seeds.
+        by_border: gamma(n) per border method, all measured on the same runs;
+            the first is the headline (`gamma`, `sample_mean`, ...).
+        collided: (M,) at least one collision (checked as params.event_check says).
         broke_up: (M,) at least one breaking-up.
         collision_frame: (M,) first colliding frame of the observation, -1 if none.
         X: (M, N, 3) final positions in m.
@@ -220,10 +318,7 @@ class Trials:
     """
 
     seeds: tuple[int, ...]
-    gamma: Array
-    sample_mean: Array
-    sample_sd: Array
-    dropped: npt.NDArray[np.int64]
+    by_border: dict[str, BorderGamma]
     collided: npt.NDArray[np.bool_]
     broke_up: npt.NDArray[np.bool_]
     collision_frame: npt.NDArray[np.int64]
@@ -234,6 +329,26 @@ class Trials:
     def m(self) -> int:
         """Number of trials."""
         return len(self.seeds)
+
+    @property
+    def headline(self) -> BorderGamma:
+        """gamma(n) of the first border method."""
+        return next(iter(self.by_border.values()))
+
+    @property
+    def gamma(self) -> Array:
+        """Per-trial gamma of every rank n, (M, n_max), under the first border method."""
+        return self.headline.gamma
+
+    @property
+    def sample_sd(self) -> Array:
+        """SD of the pooled gamma_t(n) samples, (n_max,), of the first border method."""
+        return self.headline.sample_sd
+
+    @property
+    def dropped(self) -> npt.NDArray[np.int64]:
+        """Dropped samples, (n_max,), of the first border method."""
+        return self.headline.dropped
 
 
 def progress_bar(total: int, desc: str, enabled: bool) -> Any:
@@ -253,6 +368,56 @@ class _NoBar:
         pass
 
 
+def observe_batch(
+    params: FlockParams,
+    J: npt.ArrayLike,
+    state: tuple[Array, ...],
+    n_max: int,
+    borders: Sequence[str],
+) -> tuple[dict[str, Array], Array, Array, npt.NDArray[np.int64], Array, Array]:
+    """One observation of B flocks, gamma_t(n) measured under several borders.
+
+    The same loop as `flock_env.observation.run_observation` (warm-up, then
+    `params.n_samples` calls of `advance_interval`, which simulates and checks
+    the events as `params.event_check` says), but each sample is measured under
+    every border method of `borders` from the one simulated state, so that the
+    borders are compared on identical runs.
+
+    Args:
+        params: Model parameters.
+        J: (B, K) weights.
+        state: (X, V) or (X, V, r0), leading dimension B.
+        n_max: Largest rank n of gamma(n).
+        borders: Border methods; the first is passed to advance_interval.
+
+    Returns:
+        ({border: gamma_t (B, T, n_max)}, collided (B,), broke_up (B,),
+        collision_frame (B,), X (B, N, 3), V (B, N, 3)).
+    """
+    X, V = state[0], state[1]
+    r0 = state[2] if isinstance(params, TopologicalParams) else None
+    Jb = np.asarray(J, dtype=np.float64)
+    B = X.shape[0]
+    if params.warmup_frames > 0:  # unobserved, as in run_observation
+        iv = advance_interval(X, V, Jb, params, r0, n_frames=params.warmup_frames, n_max=1)
+        X, V = iv.X, iv.V
+    T, every = params.n_samples, params.sample_every
+    first, *others = borders
+    gamma_t = {b: np.empty((B, T, n_max)) for b in borders}
+    collision = np.full(B, -1, dtype=np.int64)
+    broke = np.zeros(B, dtype=bool)
+    for t in range(T):
+        iv = advance_interval(X, V, Jb, params, r0, n_max=n_max, border=first)
+        X, V = iv.X, iv.V
+        gamma_t[first][:, t] = iv.gamma
+        for b in others:
+            gamma_t[b][:, t] = measures.gamma_profile(X, V, n_max=n_max, border=b)
+        new = (collision < 0) & iv.collided
+        collision[new] = t * every + iv.collision_frame[new]
+        broke |= iv.broke_up
+    return gamma_t, collision >= 0, broke, collision, X, V
+
+
 def observe(
     params: FlockParams,
     J: npt.ArrayLike,
@@ -260,7 +425,7 @@ def observe(
     settings: Settings,
     *,
     n_max: int | None = None,
-    border: str = "none",
+    borders: Sequence[str] | None = None,
     desc: str = "",
 ) -> Trials:
     """Observe one weight vector on the given trial seeds, `settings.batch` flocks at a time.
@@ -269,9 +434,10 @@ def observe(
         params: Model parameters.
         J: (K,) weights (only their ratios matter).
         seeds: Trial seeds (one flock each).
-        settings: The run's settings (batch size, progress bars).
+        settings: The run's settings (batch size, progress bars, borders).
         n_max: Largest rank n of gamma(n); default settings.n_max capped at N - 1.
-        border: Border method of gamma.
+        borders: Border methods of gamma, all measured on the same runs;
+            default settings.borders.
         desc: Progress-bar label.
 
     Returns:
@@ -279,46 +445,57 @@ def observe(
     """
     Jv = np.asarray(J, dtype=np.float64)
     nm = settings.n_max_for(params) if n_max is None else int(n_max)
+    bs = tuple(settings.borders if borders is None else borders)
     seeds = [int(s) for s in seeds]
-    gam, coll, brk, cf, Xs, Vs, drop = [], [], [], [], [], [], []
-    s1 = np.zeros(nm)
-    s2 = np.zeros(nm)
-    cnt = np.zeros(nm)
+    parts: dict[str, list[Array]] = {b: [] for b in bs}
+    coll, brk, cf, Xs, Vs = [], [], [], [], []
     bar = progress_bar(len(seeds), desc, settings.progress)
     try:
         for start in range(0, len(seeds), settings.batch):
             chunk = seeds[start : start + settings.batch]
             state = initial_states(params, chunk)
-            o = run_observation(params, Jv, len(chunk), None, n_max=nm, border=border, state=state)
-            gt = o.gamma_t  # (B, T, n_max)
-            valid = np.isfinite(gt)
-            g0 = np.where(valid, gt, 0.0)
-            s1 += g0.sum(axis=(0, 1))
-            s2 += (g0 * g0).sum(axis=(0, 1))
-            cnt += valid.sum(axis=(0, 1))
-            gam.append(o.gamma)
-            coll.append(o.collided)
-            brk.append(o.broke_up)
-            cf.append(o.collision_frame)
-            drop.append(o.dropped.sum(axis=0))
-            Xs.append(o.X)
-            Vs.append(o.V)
+            Jb = np.broadcast_to(Jv, (len(chunk), Jv.shape[-1]))
+            gt, c, b, f, X, V = observe_batch(params, Jb, state, nm, bs)
+            for k in bs:
+                parts[k].append(gt[k])
+            coll.append(c)
+            brk.append(b)
+            cf.append(f)
+            Xs.append(X)
+            Vs.append(V)
             bar.update(len(chunk))
     finally:
         bar.close()
-    mean = np.divide(s1, cnt, out=np.full(nm, np.nan), where=cnt > 0)
-    var = np.divide(s2 - cnt * mean**2, cnt - 1, out=np.full(nm, np.nan), where=cnt > 1)
     return Trials(
         seeds=tuple(seeds),
-        gamma=np.concatenate(gam),
-        sample_mean=mean,
-        sample_sd=np.sqrt(np.maximum(var, 0.0)),
-        dropped=np.sum(drop, axis=0).astype(np.int64),
+        by_border={k: border_gamma(np.concatenate(parts[k])) for k in bs},
         collided=np.concatenate(coll),
         broke_up=np.concatenate(brk),
         collision_frame=np.concatenate(cf),
         X=np.concatenate(Xs),
         V=np.concatenate(Vs),
+    )
+
+
+def border_gamma(gamma_t: Array) -> BorderGamma:
+    """Trial means, pooled-sample mean and SD, and dropped counts of (M, T, n_max) samples."""
+    valid = np.isfinite(gamma_t)
+    g0 = np.where(valid, gamma_t, 0.0)
+    n_valid = valid.sum(axis=1)  # (M, n_max)
+    trial = np.divide(
+        g0.sum(axis=1), n_valid, out=np.full(n_valid.shape, np.nan), where=n_valid > 0
+    )
+    cnt = valid.sum(axis=(0, 1))
+    s1 = g0.sum(axis=(0, 1))
+    s2 = (g0 * g0).sum(axis=(0, 1))
+    nm = cnt.shape[0]
+    mean = np.divide(s1, cnt, out=np.full(nm, np.nan), where=cnt > 0)
+    var = np.divide(s2 - cnt * mean**2, cnt - 1, out=np.full(nm, np.nan), where=cnt > 1)
+    return BorderGamma(
+        gamma=trial,
+        sample_mean=mean,
+        sample_sd=np.sqrt(np.maximum(var, 0.0)),
+        dropped=(gamma_t.shape[1] - n_valid).sum(axis=0).astype(np.int64),
     )
 
 
@@ -376,23 +553,25 @@ def rate(flags: npt.ArrayLike) -> dict[str, float]:
     }
 
 
-def gamma_summary(tr: Trials) -> dict[str, Any]:
+def gamma_summary(tr: Trials, border: str | None = None) -> dict[str, Any]:
     """gamma(n) over the trials: per-n mean, sem and sd over trials, and the samples' sd.
 
     Args:
         tr: The trials.
+        border: Which of the measured borders; None = the first.
 
     Returns:
         {"n", "gamma", "gamma_sem", "gamma_sd_trials", "gamma_sd_samples", "dropped"}.
     """
-    mean, sem, sd = mean_sem(tr.gamma, axis=0)
+    bg = tr.headline if border is None else tr.by_border[border]
+    mean, sem, sd = mean_sem(bg.gamma, axis=0)
     return {
-        "n": list(range(1, tr.gamma.shape[1] + 1)),
+        "n": list(range(1, bg.gamma.shape[1] + 1)),
         "gamma": mean.tolist(),
         "gamma_sem": sem.tolist(),
         "gamma_sd_trials": sd.tolist(),
-        "gamma_sd_samples": tr.sample_sd.tolist(),
-        "dropped": tr.dropped.tolist(),
+        "gamma_sd_samples": bg.sample_sd.tolist(),
+        "dropped": bg.dropped.tolist(),
     }
 
 
@@ -521,7 +700,8 @@ def mollweide(ax: Axes, phi: npt.ArrayLike, alpha: npt.ArrayLike, title: str) ->
     density = h / max(h.mean(), 1e-300)  # 1 = isotropic
     mesh = ax.pcolormesh(lon_edges, lat_edges, density.T, cmap="viridis", shading="flat")
     ax.grid(True, alpha=0.3)
-    ax.set_title(title, fontsize=9)
+    # pad: clear of the 75-degree latitude label drawn above the map's top.
+    ax.set_title(title, fontsize=9, pad=16)
     ax.tick_params(labelsize=6)
     plt.colorbar(mesh, ax=ax, shrink=0.6, pad=0.02, label="density / isotropic")
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from optimizers.reproduce import common
 
@@ -43,15 +44,25 @@ def run_ga(
     run_seed: int,
     env_kwargs: dict[str, Any] | None = None,
     desc: str = "GA",
+    *,
+    optimizer: str = "ga",
+    budget: int | None = None,
 ) -> dict[str, Any]:
-    """One run of the paper's GA on a flock env, plus the held-out check of its result.
+    """One run of the paper's GA (or another optimiser) on a flock env, plus its held-out check.
+
+    The fitness is gamma(1) under `settings.fitness_border` (default the first of
+    `settings.borders`); the recommendation is re-simulated on `settings.side`
+    held-out trials and measured there under every border of `settings.borders`.
 
     Args:
         env_id: "Flock-Metric-v0" or "Flock-Topological-v0".
-        settings: The run's settings (GA generations, trials, parameter overrides).
-        run_seed: Seed of the GA and of its trial streams.
-        env_kwargs: Model-parameter overrides on top of settings.params.
+        settings: The run's settings (GA generations, trials, parameter overrides,
+            the env kwargs that reach this model).
+        run_seed: Seed of the optimiser and of its trial streams.
+        env_kwargs: Model-parameter overrides on top of those.
         desc: Progress-bar label.
+        optimizer: Registry name ("ga", "cmaes", "sa", ...).
+        budget: Episodes (needed by optimisers that do not stop by themselves).
 
     Returns:
         A JSON-ready dict: stop reason, per-generation records, best search
@@ -59,62 +70,85 @@ def run_ga(
         initial and final population, evaluations, episodes, wall seconds.
     """
     from optimizers.driver import optimize
-    from optimizers.heldout import evaluate_heldout, heldout_seeds
+    from optimizers.heldout import heldout_seeds
     from optimizers.objective import FlockObjective
     from optimizers.registry import make_optimizer
 
     timer = common.Timer()
-    kwargs = {**settings.params, **(env_kwargs or {})}
-    objective = FlockObjective(env_id, trials=settings.ga_trials, **kwargs)
+    model = "topological" if "Topological" in env_id else "metric"
+    kwargs = {**settings.params, **settings.model_kwargs(model), **(env_kwargs or {})}
+    border = settings.fitness_border or settings.borders[0]
+    objective = FlockObjective(env_id, trials=settings.ga_trials, border=border, **kwargs)
     hp: dict[str, Any] = {}
-    if settings.generations is not None:
+    if optimizer == "ga" and settings.generations is not None:
         hp["generations"] = settings.generations
-    opt: Any = make_optimizer("ga", objective.dim, objective.lower, objective.upper, run_seed, **hp)
+    opt: Any = make_optimizer(
+        optimizer, objective.dim, objective.lower, objective.upper, run_seed, **hp
+    )
     initial: dict[str, Any] = {}
     bar = common.progress_bar(0, desc, settings.progress)
 
     def callback(batch: Any) -> None:
         bar.update(sum(r.episodes for r in batch.results))
-        if not initial and batch.optimizer.generation >= 1:
+        if not initial and optimizer == "ga" and batch.optimizer.generation >= 1:
             X, f = batch.optimizer.population  # U right after the initialisation
             initial["x"] = X.tolist()
             initial["fitness"] = f.tolist()
 
     try:
-        res = optimize(opt, objective, None, run_seed, callbacks=[callback])
+        res = optimize(opt, objective, budget, run_seed, callbacks=[callback])
     finally:
         bar.close()
     out: dict[str, Any] = {
+        "optimizer": optimizer,
         "env_id": env_id,
         "env_kwargs": kwargs,
+        "fitness_border": border,
+        "budget": budget,
         "seed": run_seed,
         "hyperparameters": dict(opt.hyperparameters),
         "stop": res.stop,
         "evaluations": res.evaluations,
         "episodes": res.episodes,
-        "generations": opt.generations,
+        "generations": getattr(opt, "generations", None) or [],
         "initial_population": initial or None,
         "feasible_found": res.best_seen_x is not None,
     }
     init_evals = [e for e in res.history if e.phase == "init"]
     out["init_evaluations"] = len(init_evals)
     out["init_feasible"] = sum(e.result.feasible for e in init_evals)
-    if res.best_seen_x is None or not opt.generations:
+    if res.best_seen_x is None:
         out.update(best_search_gamma=None, best_search_J=None, x=None, J=None, heldout=None)
         out["wall_seconds"] = timer.seconds
         objective.close()
         return out
-    X, f = opt.population
-    out["final_population"] = {"x": X.tolist(), "fitness": f.tolist()}
+    if hasattr(opt, "population"):
+        X, f = opt.population
+        out["final_population"] = {"x": X.tolist(), "fitness": f.tolist()}
     out["best_search_gamma"] = res.best_seen_gamma
     out["best_search_J"] = common.scaled(res.best_seen_x)
     out["x"] = np.asarray(res.x).tolist()
     out["J"] = common.scaled(res.x)
     seen = {s for e in res.history for s in e.result.seeds}
     hs = heldout_seeds(run_seed, settings.side, exclude=seen)
-    held = evaluate_heldout(objective, res.x, hs)
-    out["heldout"] = {k: v for k, v in held.to_dict().items() if k not in ("seeds", "gammas")}
-    out["heldout"]["seed_stream"] = f"optimizers.heldout.heldout_seeds({run_seed}, {settings.side})"
+    borders = tuple(dict.fromkeys([border, *settings.borders]))
+    tr = common.observe(objective.params, res.x, hs, settings, n_max=1, borders=borders)
+    by_border = {}
+    for b, bg in tr.by_border.items():
+        m, e, sd = common.mean_sem(bg.gamma[:, 0])
+        by_border[b] = {"gamma": float(m), "gamma_sem": float(e), "gamma_sd_trials": float(sd)}
+    fc = common.rate(tr.collided)
+    out["heldout"] = {
+        **by_border[border],
+        "border": border,
+        "borders": by_border,
+        "feasible": not bool((tr.collided | tr.broke_up).any()),
+        "fc": fc["p"],
+        "fc_ci95": [fc["ci_low"], fc["ci_high"]],
+        "breakup_rate": float(tr.broke_up.mean()),
+        "trials": tr.m,
+        "seed_stream": f"optimizers.heldout.heldout_seeds({run_seed}, {settings.side})",
+    }
     objective.close()
     out["wall_seconds"] = timer.seconds
     return out
@@ -130,6 +164,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
         {"runs": [...], "best_run": index, "paper": [...], "figures": [...]}.
     """
     timer = common.Timer()
+    stem = settings.stem(FILE)
     runs = [
         run_ga("Flock-Metric-v0", settings, settings.seed + r, desc=f"GA run {r + 1}")
         for r in range(settings.ga_runs)
@@ -142,9 +177,11 @@ def run(settings: common.Settings) -> dict[str, Any]:
         "best_J": runs[best]["J"] if best is not None else None,
         "best_x": runs[best]["x"] if best is not None else None,
         "paper": [{"gamma": g, "J": list(J)} for g, J in PAPER_RUNS],
+        "reading": settings.reading_label,
+        "params": common.params_dict(common.model_params("metric", settings)),
     }
-    payload["figures"] = _plot(settings, runs) if ok else []
-    common.write_json(settings, FILE, payload, timer.seconds)
+    payload["figures"] = _plot(settings, runs, stem) if ok else []
+    common.write_json(settings, stem, payload, timer.seconds)
     return payload
 
 
@@ -156,6 +193,7 @@ def plot_generations(ax: Any, run: dict[str, Any], label: str) -> None:
     ax.plot(g, [r["max"] for r in gens], "-", label=f"{label} max")
     ax.plot(g, [r["mean"] for r in gens], "--", label=f"{label} mean")
     ax.plot(g, [r["min"] for r in gens], ":", label=f"{label} min")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def plot_best_weights(ax: Any, run: dict[str, Any], names: tuple[str, ...]) -> None:
@@ -165,14 +203,15 @@ def plot_best_weights(ax: Any, run: dict[str, Any], names: tuple[str, ...]) -> N
     ax.plot(g, [r["max"] for r in gens], "k-", lw=2, label="max gamma")
     for k, nm in enumerate(names):
         ax.plot(g, [r["best_J"][k] for r in gens], marker=".", label=nm)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
-def _plot(settings: common.Settings, runs: list[dict[str, Any]]) -> list[str]:
+def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> list[str]:
     written: list[str] = []
     good = [r for r in runs if r["generations"]]
     with common.figure(
         settings,
-        "ga_generations",
+        f"{stem}_generations",
         1,
         len(good),
         figsize=(4.2 * len(good), 3.6),
@@ -188,7 +227,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]]) -> list[str]:
         axes[0][0].legend(fontsize=7)
     with common.figure(
         settings,
-        "ga_best_weights",
+        f"{stem}_best_weights",
         1,
         len(good),
         figsize=(4.2 * len(good), 3.6),
@@ -204,7 +243,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]]) -> list[str]:
     init = [v for r in good if r["initial_population"] for v in r["initial_population"]["fitness"]]
     final = [v for r in good if r.get("final_population") for v in r["final_population"]["fitness"]]
     with common.figure(
-        settings, "ga_hist_gamma", 1, 2, figsize=(8, 3.2), sharex=True, written=written
+        settings, f"{stem}_hist_gamma", 1, 2, figsize=(8, 3.2), sharex=True, written=written
     ) as (_fig, (a0, a1)):
         bins = np.linspace(0.0, 1.0, 41)
         a0.hist(init, bins=bins, color="tab:gray")
@@ -223,7 +262,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]]) -> list[str]:
         ]
     )
     with common.figure(
-        settings, "ga_hist_weights", 1, 3, figsize=(10, 3), sharey=True, written=written
+        settings, f"{stem}_hist_weights", 1, 3, figsize=(10, 3), sharey=True, written=written
     ) as (_fig, axes):
         for k, (ax, nm) in enumerate(
             zip(axes, ("cohesion J1", "alignment J2", "separation J3"), strict=True)

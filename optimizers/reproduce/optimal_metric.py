@@ -24,7 +24,7 @@ FILE = "optimal_metric"
 
 
 def _ga_weights(settings: common.Settings) -> list[float] | None:
-    path = settings.out / "ga.json"
+    path = settings.out / f"{settings.stem('ga')}.json"
     if not path.is_file():
         return None
     data = json.loads(path.read_text())
@@ -41,31 +41,48 @@ def summarise(tr: common.Trials, n_max: int) -> dict[str, Any]:
     Returns:
         JSON-ready dict.
     """
-    g = common.gamma_summary(tr)
+    borders = {b: _gamma_ranks(common.gamma_summary(tr, b)) for b in tr.by_border}
     r3 = measures.r3(tr.X, n_max)  # (M, n_max), m^3
     r3m, r3e, _ = common.mean_sem(r3, axis=0)
-    gm = np.asarray(g["gamma"])
-    ge = np.asarray(g["gamma_sem"])
-    n = np.arange(1, n_max + 1)
-    # Ranks whose gamma is below 1/3 by more than 2 standard errors.
-    below = [int(k) for k, v, e in zip(n, gm, ge, strict=True) if v + 2 * e < common.ISOTROPIC]
-    above = [int(k) for k, v, e in zip(n, gm, ge, strict=True) if v - 2 * e > common.ISOTROPIC]
     fc = common.rate(tr.collided)
     return {
-        **g,
+        **next(iter(borders.values())),
+        "border": next(iter(borders)),
+        "borders": borders,
         "r3": r3m.tolist(),
         "r3_sem": r3e.tolist(),
         "r3_unit": "m^3",
         # Flatness: R^3(n) / R^3(1) (a uniform random gas gives about n).
         "r3_ratio_to_n1": (r3m / r3m[0]).tolist(),
         "r3_monotone_increasing": bool(np.all(np.diff(r3m) > 0)),
-        "argmax_gamma_n": int(n[np.nanargmax(gm)]),
-        "ranks_below_isotropic": below,
-        "ranks_above_isotropic": above,
         "fc": fc["p"],
         "fc_ci95": [fc["ci_low"], fc["ci_high"]],
         "breakup_rate": float(tr.broke_up.mean()),
         "trials": tr.m,
+    }
+
+
+def _gamma_ranks(g: dict[str, Any]) -> dict[str, Any]:
+    """A gamma_summary plus its argmax and the ranks above / below 1/3 by > 2 SE."""
+    gm = np.asarray(g["gamma"], dtype=np.float64)
+    ge = np.asarray(g["gamma_sem"], dtype=np.float64)
+    n = np.arange(1, gm.size + 1)
+    ok = np.isfinite(gm) & np.isfinite(ge)
+    below = [
+        int(k)
+        for k, v, e, o in zip(n, gm, ge, ok, strict=True)
+        if o and v + 2 * e < common.ISOTROPIC
+    ]
+    above = [
+        int(k)
+        for k, v, e, o in zip(n, gm, ge, ok, strict=True)
+        if o and v - 2 * e > common.ISOTROPIC
+    ]
+    return {
+        **g,
+        "argmax_gamma_n": int(n[np.nanargmax(gm)]) if np.isfinite(gm).any() else None,
+        "ranks_below_isotropic": below,
+        "ranks_above_isotropic": above,
     }
 
 
@@ -80,6 +97,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
     """
     timer = common.Timer()
     params = common.model_params("metric", settings)
+    stem = settings.stem(FILE)
     nm = settings.n_max_for(params)
     seeds = common.experiment_seeds(settings.seed, "optimal-metric", settings.trials)
     cases: dict[str, tuple[list[float], common.Trials]] = {}
@@ -88,7 +106,11 @@ def run(settings: common.Settings) -> dict[str, Any]:
     ga_J = _ga_weights(settings)
     if ga_J is not None:
         cases["ga_J"] = (ga_J, common.observe(params, ga_J, seeds, settings, desc="optimal (GA J)"))
-    payload: dict[str, Any] = {"ga_J": None}
+    payload: dict[str, Any] = {
+        "ga_J": None,
+        "reading": settings.reading_label,
+        "params": common.params_dict(params),
+    }
     for key, (Jc, tr) in cases.items():
         payload[key] = {"J": Jc, **summarise(tr, nm)}
     payload["paper"] = {
@@ -99,27 +121,28 @@ def run(settings: common.Settings) -> dict[str, Any]:
     }
     figures: list[str] = []
     n = list(range(1, nm + 1))
-    with common.figure(settings, "optimal_metric_gamma_n", figsize=(6.5, 4.2), written=figures) as (
+    with common.figure(settings, f"{stem}_gamma_n", figsize=(6.5, 4.2), written=figures) as (
         _fig,
         ax,
     ):
         curves = [
             (
-                f"metric, {lbl} J={np.round(payload[k]['J'], 3).tolist()}",
-                payload[k]["gamma"],
-                payload[k]["gamma_sem"],
+                f"{lbl} J={np.round(payload[k]['J'], 3).tolist()}, border {b}",
+                c["gamma"],
+                c["gamma_sem"],
             )
             for k, lbl in (("paper_J", "paper"), ("ga_J", "our GA"))
             if payload.get(k)
+            for b, c in payload[k]["borders"].items()
         ]
         common.plot_gamma_n(ax, n, curves)
         ax.axvspan(7, 14, color="tab:red", alpha=0.07, lw=0)
         ax.set_title(
-            f"optimal metric flock, {settings.trials} trials "
+            f"optimal metric flock, {settings.trials} trials, {settings.reading_label} "
             "(red band: paper's anti-anisotropy 7 <= n <= 14)",
-            fontsize=9,
+            fontsize=8,
         )
-    with common.figure(settings, "optimal_metric_r3", figsize=(6, 4), written=figures) as (
+    with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=figures) as (
         _fig,
         ax,
     ):
@@ -141,7 +164,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
         ax.set_title("R^3(n) of the final states (paper: flat up to n = 8..10, shaded)", fontsize=9)
     with common.figure(
         settings,
-        "optimal_metric_angular_map",
+        f"{stem}_angular_map",
         figsize=(7, 3.8),
         subplot_kw={"projection": "mollweide"},
         written=figures,
@@ -156,5 +179,5 @@ def run(settings: common.Settings) -> dict[str, Any]:
             f"directions ({tr.m} trials, final states)",
         )
     payload["figures"] = figures
-    common.write_json(settings, FILE, payload, timer.seconds)
+    common.write_json(settings, stem, payload, timer.seconds)
     return payload

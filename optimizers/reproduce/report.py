@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from optimizers.reproduce.runner import TARGETS
+from optimizers.reproduce.common import STEM_SEP
+from optimizers.reproduce.runner import ALL_TARGETS
 
 Row = tuple[str, str, str, str, str, str]
 
@@ -59,10 +61,8 @@ def _ranks(ranks: list[int]) -> str:
     return ", ".join(out)
 
 
-def rows(out: Path) -> list[Row]:
-    """The table rows from the JSON files in `out`."""
+def _rows_table3(t3: dict[str, Any]) -> list[Row]:
     table: list[Row] = []
-    t3 = _load(out, "table3")
     if t3:
         for case in ("crowded", "synchronized", "spread"):
             c = t3[case]
@@ -87,7 +87,25 @@ def rows(out: Path) -> list[Row]:
                     _cmd(t3),
                 )
             )
-    js = _load(out, "j3_sweep")
+            others = {b: v for b, v in c.get("borders", {}).items() if b != c.get("border", "none")}
+            if others:
+                table.append(
+                    (
+                        f"Table 3 {case.capitalize()}: gamma(1) under other borders (same runs)",
+                        f"{p['gamma']:.3f}",
+                        "; ".join(
+                            f"{b}: {_g(v['gamma'], v['gamma_sem'])}" for b, v in others.items()
+                        ),
+                        str(c["trials"]),
+                        _seed(t3, c["seed_tag"]),
+                        _cmd(t3),
+                    )
+                )
+    return table
+
+
+def _rows_j3(js: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
     if js:
         fc = ", ".join(f"{100 * f:.1f}" for f in js["fc"])
         table.append(
@@ -112,7 +130,24 @@ def rows(out: Path) -> list[Row]:
                 _cmd(js),
             )
         )
-    ga = _load(out, "ga")
+        for b, d in js.get("borders", {}).items():
+            if b == js.get("border", "none"):
+                continue
+            table.append(
+                (
+                    f"J3 sweep: gamma peak and where, border {b} (same runs)",
+                    "0.70 at J3 = 1.2",
+                    f"{_g(d['gamma_peak'], d['gamma_peak_sem'])} at J3 = {d['gamma_peak_j3']}",
+                    f"{js['trials']} per J3",
+                    _seed(js, "j3-sweep/<J3>"),
+                    _cmd(js),
+                )
+            )
+    return table
+
+
+def _rows_ga(ga: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
     if ga:
         for i, r in enumerate(ga["runs"]):
             p = ga["paper"][i] if i < len(ga["paper"]) else None
@@ -148,7 +183,11 @@ def rows(out: Path) -> list[Row]:
                 _cmd(ga),
             )
         )
-    om = _load(out, "optimal_metric")
+    return table
+
+
+def _rows_optimal(om: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
     if om:
         for key, lbl in (("paper_J", "paper's J"), ("ga_J", "our GA's J")):
             c = om.get(key)
@@ -198,105 +237,195 @@ def rows(out: Path) -> list[Row]:
                     _cmd(om),
                 )
             )
-    tp = _load(out, "topological")
-    if tp:
-        for r in tp["readings"]:
-            bf = r["representative"]
-            extra = (
-                f"; {r['representative_why']}: "
-                f"J={tuple(round(v, 3) for v in r['representative_J'])} on {bf['trials']} "
-                f"trials: FC {_pct(bf['fc'])}, breaking-up {_pct(bf['breakup_rate'])}, "
-                f"gamma(1) {_g(bf['gamma'][0], bf['gamma_sem'][0])}, gamma > 1/3 at "
-                f"n = {_ranks(bf['ranks_above_isotropic'])}"
+    return table
+
+
+def _rows_topological(tp: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
+    for r in tp["readings"]:
+        bf = r["representative"]
+        extra = (
+            f"; {r['representative_why']}: "
+            f"J={tuple(round(v, 3) for v in r['representative_J'])} on {bf['trials']} "
+            f"trials: FC {_pct(bf['fc'], bf['fc_ci95'])}, breaking-up {_pct(bf['breakup_rate'])}, "
+            f"gamma(1) {_g(bf['gamma'][0], bf['gamma_sem'][0])}, gamma > 1/3 at "
+            f"n = {_ranks(bf['ranks_above_isotropic'])}"
+        )
+        table.append(
+            (
+                f"Topological reading `{r['reading']}`: feasible J in the survey",
+                "GA optima exist (collision-free)",
+                f"{r['feasible_weights']}/{r['weights']} feasible; FC {_pct(r['fc'])}, "
+                f"breaking-up {_pct(r['breakup_rate'])}{extra}",
+                f"{r['trials_per_weight']} per J",
+                _seed(tp, "topological/survey"),
+                _cmd(tp),
             )
+        )
+    return table
+
+
+def _rows_mechanism(mc: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
+    study = mc["study"]
+    f = mc["readings"].get("faithful")
+    if f:
+        gs = f["geometry_shares"]
+        sg = study["geometry_shares"]
+        for q, paper, ours in (
+            ("FC (every-frame check)", _pct(study["faithful_fc"]), _pct(f["fc"])),
+            (
+                "median first contact [frames]",
+                str(study["median_first_contact_frame"]),
+                f"{f['median_first_contact_frame']}",
+            ),
+            (
+                "first-contact geometry: oblique / head-on / overtaking / side-by-side",
+                f"{_pct(sg['oblique'])} / {_pct(sg['head-on'])} / {_pct(sg['overtaking'])} / -",
+                " / ".join(
+                    _pct(gs[g] or 0.0) for g in ("oblique", "head-on", "overtaking", "side-by-side")
+                ),
+            ),
+            (
+                f"colliding agents with no separation {mc['lookback_frames']} frames before",
+                _pct(study["separation_inactive_share"]),
+                _pct(f["separation_inactive_share"] or 0.0),
+            ),
+            (
+                "active separation pointing toward the partner",
+                _pct(study["separation_toward_partner_share"]),
+                _pct(f["separation_toward_partner_share"] or 0.0),
+            ),
+            (
+                f"first-contact pairs with an agent |r0| < {mc['small_r0']} m (chance)",
+                f"{_pct(study['small_r0_pair_share'])} ({_pct(study['small_r0_pair_chance'])})",
+                f"{_pct(f['small_r0_pair_share'] or 0.0)} ({_pct(f['small_r0_pair_chance'])})",
+            ),
+            (
+                "speed spread at t = 0.1, 1, 8 s",
+                "10-13% for 8 s",
+                ", ".join(_pct(f["speed_spread_at_s"][t]) for t in ("0.1", "1", "8")),
+            ),
+        ):
             table.append(
                 (
-                    f"Topological reading `{r['reading']}`: feasible J in the survey",
-                    "GA optima exist (collision-free)",
-                    f"{r['feasible_weights']}/{r['weights']} feasible; FC {_pct(r['fc'])}, "
-                    f"breaking-up {_pct(r['breakup_rate'])}{extra}",
-                    f"{r['trials_per_weight']} per J",
-                    _seed(tp, "topological/survey"),
-                    _cmd(tp),
+                    f"Topological mechanism, faithful: {q}",
+                    f"study: {paper}",
+                    ours,
+                    str(f["trials"]),
+                    _seed(mc, "topological/mechanism"),
+                    _cmd(mc),
                 )
             )
-        for a in tp["ga_attempts"]:
-            best = a.get("best_search_gamma")
-            table.append(
-                (
-                    f"Topological GA on reading `{a['reading']}`",
-                    "converges, gamma > 1/3 up to n = 6",
-                    f"stop {a['stop']}; {a['init_feasible']} feasible of "
-                    f"{a['init_evaluations']} initial draws"
-                    + (f"; best search gamma {best:.3f}" if best is not None else ""),
-                    "8 per evaluation",
-                    f"GA seed {tp['meta']['settings']['seed']}",
-                    _cmd(tp),
-                )
+    a = mc["readings"].get("speed_rule=all_nc")
+    if a:
+        table.append(
+            (
+                "Topological mechanism, speed_rule=all_nc: speed spread at t = 0.1, 1, 8 s",
+                "study: under 1% in 0.1 s",
+                ", ".join(_pct(a["speed_spread_at_s"][t]) for t in ("0.1", "1", "8")),
+                str(a["trials"]),
+                _seed(mc, "topological/mechanism"),
+                _cmd(mc),
             )
-        t = tp.get("tuned")
-        if not t:
-            # The paper's topological numbers, each unmatched: no GA reached a flock.
-            for claim, paper in (
-                ("order of weights", "J2 > J3 > J4 > J1"),
-                ("ranks with gamma > 1/3; anti-anisotropy", "n = 1-6; none"),
-                ("R^3(n) increases monotonically", "yes"),
-            ):
-                table.append(
-                    (
-                        f"Topological, GA-tuned J: {claim}",
-                        paper,
-                        "not measurable: no GA found a feasible J on any reading "
-                        "(see the rows above and the Topological section)",
-                        "-",
-                        f"GA seed {tp['meta']['settings']['seed']}",
-                        _cmd(tp),
-                    )
-                )
-        if t:
-            table.append(
-                (
-                    f"Topological (`{t['reading']}`, GA J={tuple(round(v, 3) for v in t['J'])}): "
-                    "order of weights",
-                    "J2 > J3 > J4 > J1",
-                    t["weight_order"],
-                    "-",
-                    f"GA seed {tp['meta']['settings']['seed']}",
-                    _cmd(tp),
-                )
+        )
+    for name, r in mc["readings"].items():
+        table.append(
+            (
+                f"Topological mechanism, `{name}`: FC; median first contact [frames]",
+                "study: single switches keep FC near 100%; the triple flies",
+                f"{_pct(r['fc'])}; {r['median_first_contact_frame']}",
+                str(r["trials"]),
+                _seed(mc, "topological/mechanism"),
+                _cmd(mc),
             )
+        )
+    return table
+
+
+def _rows_topological_ga(tg: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
+    reading = ", ".join(f"{k}={v}" for k, v in tg["reading"].items())
+    for r in [*tg["runs"], *tg["baselines"]]:
+        name = "GA" if r["optimizer"] == "ga" else r["optimizer"]
+        if r["J"] is None:
+            ours = f"no feasible result ({r['stop']}); {r['episodes']} episodes"
+        else:
+            h = r["heldout"]
+            hb = "; ".join(f"{b} {_g(v['gamma'], v['gamma_sem'])}" for b, v in h["borders"].items())
+            best = r["best_search_gamma"]
+            ours = (
+                (f"best search {best:.3f}; " if best is not None else "")
+                + f"held-out gamma(1) {hb} (FC {_pct(h['fc'])}, break-up "
+                f"{_pct(h['breakup_rate'])}); J={tuple(round(v, 3) for v in r['J'])}, "
+                f"{r['weight_order']}; {r['episodes']} episodes"
+            )
+        table.append(
+            (
+                f"Topological `{reading}`: {name} seed {r['seed']}",
+                "J2 > J3 > J4 > J1" if name == "GA" else "-",
+                ours,
+                f"{r['heldout']['trials'] if r['heldout'] else 0} held-out",
+                f"seed {r['seed']}",
+                _cmd(tg),
+            )
+        )
+    t = tg.get("best")
+    if t:
+        tag = f"Topological `{reading}`, GA optimum J={tuple(round(v, 3) for v in t['J'])}"
+        seed = _seed(tg, "topological-ga/best")
+        for b, c in t["borders"].items():
             table.append(
                 (
-                    f"Topological (`{t['reading']}`): ranks with gamma > 1/3 (by > 2 SE); gamma(1)",
-                    "n <= 6",
-                    f"{_ranks(t['ranks_above_isotropic'])}; gamma(1) = "
-                    f"{_g(t['gamma'][0], t['gamma_sem'][0])}; FC {_pct(t['fc'], t['fc_ci95'])}",
+                    f"{tag}: gamma(1); ranks with gamma > 1/3, < 1/3 (by > 2 SE), border {b}",
+                    "n <= 6 above; none below",
+                    f"{_g(c['gamma'][0], c['gamma_sem'][0])}; above n = "
+                    f"{_ranks(c['ranks_above_isotropic'])}; below n = "
+                    f"{_ranks(c['ranks_below_isotropic'])}",
                     str(t["trials"]),
-                    _seed(tp, "topological/tuned"),
-                    _cmd(tp),
+                    seed,
+                    _cmd(tg),
                 )
             )
-            table.append(
-                (
-                    f"Topological (`{t['reading']}`): ranks with gamma < 1/3 (anti-anisotropy)",
-                    "none",
-                    _ranks(t["ranks_below_isotropic"]),
-                    str(t["trials"]),
-                    _seed(tp, "topological/tuned"),
-                    _cmd(tp),
-                )
+        table.append(
+            (
+                f"{tag}: FC; breaking-up",
+                "0 (a GA optimum)",
+                f"{_pct(t['fc'], t['fc_ci95'])}; {_pct(t['breakup_rate'], t['breakup_ci95'])}",
+                str(t["trials"]),
+                seed,
+                _cmd(tg),
             )
-            table.append(
-                (
-                    f"Topological (`{t['reading']}`): R^3(n) increases monotonically",
-                    "yes",
-                    str(t["r3_monotone_increasing"]),
-                    str(t["trials"]),
-                    _seed(tp, "topological/tuned"),
-                    _cmd(tp),
-                )
+        )
+        rr = t["r3_ratio_to_n1"]
+        table.append(
+            (
+                f"{tag}: R^3(n) increases monotonically; R^3(n)/R^3(1) at n = 4, 8, 25",
+                "yes",
+                f"{t['r3_monotone_increasing']}; "
+                + ", ".join(f"{rr[n - 1]:.2f}" for n in (4, 8, 25) if n <= len(rr)),
+                str(t["trials"]),
+                seed,
+                _cmd(tg),
             )
-    st = _load(out, "structure")
+        )
+        m = tg["metric_optimum"]
+        table.append(
+            (
+                f"{tag}: Gamma(r) reaches half its maximum at r (metric optimum beside)",
+                "topological: gradual from 0.4 m; metric: sudden near R0 = 1.09 m",
+                f"topological {t['structure']['r_half_Gamma_max']:.2f} m; metric "
+                f"{m['structure']['r_half_Gamma_max']:.2f} m",
+                str(t["trials"]),
+                seed,
+                _cmd(tg),
+            )
+        )
+    return table
+
+
+def _rows_structure(st: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
     if st:
         for key in ("metric", "topological"):
             s = st.get(key)
@@ -322,7 +451,11 @@ def rows(out: Path) -> list[Row]:
                         _cmd(st),
                     )
                 )
-    bb = _load(out, "border_bias")
+    return table
+
+
+def _rows_border_bias(bb: dict[str, Any]) -> list[Row]:
+    table: list[Row] = []
     if bb:
         for h in ("shortest", "longest", "random"):
             s = bb["box"][h]
@@ -358,15 +491,67 @@ def rows(out: Path) -> list[Row]:
     return table
 
 
+#: Target name -> the function that turns its JSON into table rows.
+ROWS: dict[str, Callable[[dict[str, Any]], list[Row]]] = {
+    "table3": _rows_table3,
+    "j3-sweep": _rows_j3,
+    "ga": _rows_ga,
+    "optimal-metric": _rows_optimal,
+    "topological": _rows_topological,
+    "topological-mechanism": _rows_mechanism,
+    "topological-ga": _rows_topological_ga,
+    "structure": _rows_structure,
+    "border-bias": _rows_border_bias,
+}
+
+
+def files(out: Path, stem: str) -> list[Path]:
+    """`<stem>.json` (default reading) first, then `<stem>__<suffix>.json` in name order."""
+    first = [out / f"{stem}.json"] if (out / f"{stem}.json").is_file() else []
+    return first + sorted(out.glob(f"{stem}{STEM_SEP}*.json"))
+
+
+def _file_rows(target: str, path: Path) -> list[Row]:
+    d = json.loads(path.read_text())
+    label = d.get("reading")
+    if isinstance(label, dict):
+        label = ", ".join(f"{k}={v}" for k, v in label.items())
+    suffix = path.stem.partition(STEM_SEP)[2]
+    prefix = f"[{suffix}] " if suffix else ""
+    return [(prefix + r[0], *r[1:]) for r in ROWS[target](d)]
+
+
+def rows(out: Path) -> list[Row]:
+    """The table rows from the JSON files in `out` (every reading's file of every target)."""
+    table: list[Row] = []
+    for target in ALL_TARGETS:
+        stem = STEMS_BY_TARGET[target]
+        for path in files(out, stem):
+            table.extend(_file_rows(target, path))
+    return table
+
+
+HEAD = "| quantity | paper | ours | trials | seeds | command |\n|---|---|---|---|---|---|\n"
+
+
+def _table(rs: list[Row]) -> str:
+    return HEAD + "".join("| " + " | ".join(r) + " |\n" for r in rs)
+
+
 def markdown(out: Path) -> str:
     """The rows as a Markdown table."""
-    head = "| quantity | paper | ours | trials | seeds | command |\n|---|---|---|---|---|---|\n"
-    return head + "".join("| " + " | ".join(r) + " |\n" for r in rows(out))
+    return _table(rows(out))
+
+
+def target_markdown(target: str, path: Path) -> str:
+    """The rows of one target's JSON file as a Markdown table (what `reproduce T` prints)."""
+    return _table(_file_rows(target, path))
 
 
 #: JSON stems of the targets (each module's FILE: its name with "_" for "-"), in
-#: the order `reproduce all` runs them.
-STEMS: tuple[str, ...] = tuple(name.replace("-", "_") for name in TARGETS)
+#: the order `reproduce all` runs them, then the parts.
+STEMS_BY_TARGET: dict[str, str] = {name: name.replace("-", "_") for name in ALL_TARGETS}
+STEMS: tuple[str, ...] = tuple(STEMS_BY_TARGET.values())
 
 
 def timings(out: Path) -> str:
@@ -377,15 +562,13 @@ def timings(out: Path) -> str:
     ]
     total = 0.0
     for stem in STEMS:
-        d = _load(out, stem)
-        if d is None:
-            continue
-        meta = d["meta"]
-        total += meta["wall_seconds"]
-        lines.append(
-            f"| {stem} | {meta['wall_seconds']:.0f} | {str(meta.get('git_commit'))[:7]} | "
-            f"{meta.get('finished', '')} | `{meta['command']}` |"
-        )
+        for path in files(out, stem):
+            meta = json.loads(path.read_text())["meta"]
+            total += meta["wall_seconds"]
+            lines.append(
+                f"| {path.stem} | {meta['wall_seconds']:.0f} | {str(meta.get('git_commit'))[:7]} | "
+                f"{meta.get('finished', '')} | `{meta['command']}` |"
+            )
     lines.append(f"| sum | {total:.0f} ({total / 3600:.2f} h) | | | |")
     return "\n".join(lines) + "\n"
 

@@ -28,6 +28,16 @@ TARGETS: dict[str, str] = {
     "border-bias": "optimizers.reproduce.border_bias",
 }
 
+#: Parts of a target that can also be run alone (`topological` runs both after
+#: its survey); not run a second time by `all`.
+PARTS: dict[str, str] = {
+    "topological-mechanism": "optimizers.reproduce.mechanism",
+    "topological-ga": "optimizers.reproduce.topological_ga",
+}
+
+#: Every runnable target name.
+ALL_TARGETS: dict[str, str] = {**TARGETS, **PARTS}
+
 DEFAULT_OUT = "reproduce_out"
 
 
@@ -40,6 +50,18 @@ def _key_value(text: str) -> tuple[str, Any]:
     except json.JSONDecodeError:
         parsed = value
     return key.strip(), parsed
+
+
+def _names(text: str) -> tuple[str, ...]:
+    words = tuple(w.strip() for w in text.split(",") if w.strip())
+    return () if words == ("none",) else words
+
+
+def _borders(text: str) -> tuple[str, ...]:
+    words = _names(text)
+    if not words:
+        raise argparse.ArgumentTypeError(f"expected border names, got {text!r}")
+    return words
 
 
 def _int(low: int) -> Any:
@@ -57,7 +79,7 @@ def _int(low: int) -> Any:
 
 def configure(p: argparse.ArgumentParser) -> None:
     """Add the reproduce options to a parser."""
-    p.add_argument("target", choices=[*TARGETS, "all"], help="what to reproduce")
+    p.add_argument("target", choices=[*ALL_TARGETS, "all"], help="what to reproduce")
     p.add_argument(
         "--trials",
         type=_int(2),
@@ -103,6 +125,35 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="model-parameter override for both models, repeatable "
         "(e.g. --param n_samples=4 for a smoke test)",
     )
+    p.add_argument(
+        "--env-kwarg",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="KEY=VALUE",
+        help="reading or parameter of the model(s) that accept it, repeatable "
+        "(e.g. reading=paper: the metric model's paper reading; "
+        "reading=collision-free: the topological one); files get a suffix naming it",
+    )
+    p.add_argument(
+        "--borders",
+        type=_borders,
+        default=None,
+        help="border methods of gamma measured on the same runs, comma-separated; "
+        "the first is the headline (none,sphere,sphere_only)",
+    )
+    p.add_argument(
+        "--fitness-border",
+        default=None,
+        help="border of the GA fitness (default: the first of --borders)",
+    )
+    p.add_argument(
+        "--baselines",
+        type=_names,
+        default=None,
+        help="optimisers run at the topological GA's budget, comma-separated, or 'none' (cmaes,sa)",
+    )
+    p.add_argument("--tag", default="", help="extra suffix of the file stems (e.g. seeds1-2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -144,35 +195,48 @@ def settings_from_args(args: argparse.Namespace, argv: Sequence[str] | None = No
         batch=args.batch,
         progress=not args.quiet,
         command=shlex.join(words),
+        env_kwargs=dict(args.env_kwarg),
+        **({"borders": args.borders} if args.borders is not None else {}),
+        fitness_border=args.fitness_border,
+        tag=args.tag,
+        **({"baselines": args.baselines} if args.baselines is not None else {}),
     )
 
 
-def run_targets(names: Sequence[str], settings: Any, echo: bool = True) -> dict[str, Any]:
+def run_targets(
+    names: Sequence[str], settings: Any, echo: bool = True, table: bool = False
+) -> dict[str, Any]:
     """Run the targets in order; return {target: payload}.
 
     Args:
         names: Target names (keys of TARGETS).
         settings: The Settings.
         echo: Print one line per target (name, wall time, files) to stderr.
+        table: Print each target's paper-against-ours rows (Markdown) to stdout.
 
     Returns:
         The payloads by target name.
     """
+    from optimizers.reproduce import report
+
     out: dict[str, Any] = {}
     for name in names:
-        module = importlib.import_module(TARGETS[name])
+        module = importlib.import_module(ALL_TARGETS[name])
         t0 = time.perf_counter()
         if echo:
             print(f"reproduce: {name} ...", file=sys.stderr, flush=True)
         out[name] = module.run(settings)
+        stem = settings.stem(module.FILE)
         if echo:
-            files = [f"{module.FILE}.json", *out[name].get("figures", [])]
+            files = [f"{stem}.json", *out[name].get("figures", [])]
             print(
                 f"reproduce: {name} done in {time.perf_counter() - t0:.0f} s -> "
                 f"{settings.out}/ {' '.join(files)}",
                 file=sys.stderr,
                 flush=True,
             )
+        if table:
+            print(report.target_markdown(name, settings.out / f"{stem}.json"), flush=True)
     return out
 
 
@@ -188,7 +252,7 @@ def cmd_reproduce(args: argparse.Namespace, argv: Sequence[str] | None = None) -
         raise UsageError(str(exc)) from exc
     names = list(TARGETS) if args.target == "all" else [args.target]
     t0 = time.perf_counter()
-    payloads = run_targets(names, settings, echo=not args.quiet)
+    payloads = run_targets(names, settings, echo=not args.quiet, table=not args.json)
     print(f"reproduce: {args.target} finished in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     if args.json:
         from optimizers.reproduce.common import dumps

@@ -6,8 +6,9 @@ Gamma(r) = mean over agents i of N_i(r) / (4 pi r^3 / 3), N_i(r) the other agent
 within r of i; g(r) = Gamma(r) + (r/3) dGamma/dr (flock_env.measures), from the
 final states of `settings.side` trials of each model:
 - metric: the paper's optimal weights J = (0.190, 0.895, 1) on Table 1;
-- topological: the GA-tuned weights and the reading of `<out>/topological.json`
-  (the `topological` target is run first when that file is missing).
+- topological: the best GA weights of `<out>/topological_ga[__suffix].json` on
+  their reading (the `topological-ga` target); without it, the representative
+  J of the collision-free reading of `<out>/topological[__suffix].json`.
 The paper: the metric Gamma and g rise suddenly around R0 = 1.09 m; the
 topological ones rise gradually from r = 0.4 m < R0 = 0.73 m, close to starlings.
 Also recorded: the flocks' aspect ratios I1 : I2 : I3 (measures.principal_semi_axes),
@@ -31,13 +32,24 @@ FILE = "structure"
 RADII = np.round(np.arange(0.05, 4.0001, 0.05), 3)
 
 
-def _topological(settings: common.Settings) -> dict[str, Any]:
-    path = settings.out / "topological.json"
-    if not path.is_file():
-        from optimizers.reproduce import topological
-
-        topological.run(settings)
-    return json.loads(path.read_text())
+def _topological(settings: common.Settings) -> tuple[dict[str, Any], list[float], str] | None:
+    """(reading overrides, J, description) of the topological flock to compare, or None."""
+    path = settings.out / f"{settings.stem('topological_ga')}.json"
+    if path.is_file():
+        d = json.loads(path.read_text())
+        if d.get("best"):
+            return d["reading"], d["best"]["J"], f"GA-tuned J, reading {d['reading']}"
+    path = settings.out / f"{settings.stem('topological')}.json"
+    if path.is_file():
+        d = json.loads(path.read_text())
+        for r in d["readings"]:
+            if r["reading"] == "collision-free":
+                return (
+                    r["reading_params"],
+                    r["representative_J"],
+                    f"survey J (not GA-tuned), reading {r['reading']!r}",
+                )
+    return None
 
 
 def run(settings: common.Settings) -> dict[str, Any]:
@@ -59,27 +71,15 @@ def run(settings: common.Settings) -> dict[str, Any]:
         ),
     }
     topo = _topological(settings)
-    tuned = topo.get("tuned")
-    if tuned is not None:
-        models["topological"] = (
-            common.model_params("topological", settings, **tuned["reading_params"]),
-            tuned["J"],
-            f"GA-tuned J, reading {tuned['reading']!r}",
-        )
-    else:
-        # No GA-tuned topological flock: the representative J (topological.py) of the
-        # reading whose side trials collided least (ties: the first in READINGS order).
-        r = min(topo["readings"], key=lambda r: r["representative"]["fc"])
-        models["topological"] = (
-            common.model_params("topological", settings, **r["reading_params"]),
-            r["representative_J"],
-            f"survey J (not GA-tuned), reading {r['reading']!r}, "
-            f"FC {100 * r['representative']['fc']:.0f}%",
-        )
+    if topo is not None:
+        ov, J, what = topo
+        models["topological"] = (common.model_params("topological", settings, **ov), J, what)
     payload: dict[str, Any] = {"r": RADII.tolist(), "r_unit": "m", "trials": m, "topological": None}
     for key, (params, J, what) in models.items():
         seeds = common.experiment_seeds(settings.seed, f"structure/{key}", m)
-        tr = common.observe(params, J, seeds, settings, n_max=1, desc=f"structure {key}")
+        tr = common.observe(
+            params, J, seeds, settings, n_max=1, borders=("none",), desc=f"structure {key}"
+        )
         G = measures.gamma_r(tr.X, RADII)  # (M, R), m^-3
         g = measures.g_r(tr.X, RADII)
         Gm, Ge, _ = common.mean_sem(G, axis=0)
@@ -108,16 +108,12 @@ def run(settings: common.Settings) -> dict[str, Any]:
             "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
         }
     payload["starlings_aspect"] = list(common.STARLING["aspect"])
-    payload["note"] = (
-        ""
-        if tuned is not None
-        else "no GA-tuned topological flock; topological = " + models["topological"][2]
-    )
+    payload["note"] = "" if topo is not None else "no topological JSON in --out: metric only"
     figures: list[str] = []
     keys = [k for k in ("metric", "topological") if payload.get(k)]
     with common.figure(
         settings,
-        "structure",
+        settings.stem(FILE),
         2,
         len(keys),
         figsize=(5 * len(keys), 7),
@@ -136,5 +132,5 @@ def run(settings: common.Settings) -> dict[str, Any]:
                 ax.legend(fontsize=7)
         fig.tight_layout()
     payload["figures"] = figures
-    common.write_json(settings, FILE, payload, timer.seconds)
+    common.write_json(settings, settings.stem(FILE), payload, timer.seconds)
     return payload

@@ -1,28 +1,28 @@
-"""The topological model (Figs. result_top and gamma_evolution_topo): GA, gamma(n), R^3(n).
+"""The topological model: a survey of its readings (issue 11; paper Figs. result_top).
 
-SPEC section 3 warns that the faithful reading of the paper's topological model
-collides almost always. This target therefore does three things, all recorded
-in topological.json:
+SPEC section 3: under the faithful reading of the paper's topological model
+every J collides (FC about 98-100%), so the paper's GA cannot start; three
+documented changes together (`reading="collision-free"`: the speed averaged
+over all n_c neighbours, 1/r-weighted unit separation vectors, r0 spread 0)
+make it fly. This target measures that claim, switch by switch:
 
-1. Feasibility survey. For every reading of `READINGS` (the faithful default
-   first, then the named, documented TopologicalParams options alone and
-   combined), `settings.survey_weights` random weight vectors (half uniform in
-   [0.001, 0.999]^4, half log-uniform, the same vectors for every reading) are
-   each observed on `settings.ga_trials` trials (the GA's feasibility test: a J
-   is feasible iff none of its trials collides or breaks up). Reported per
-   reading: feasible J, FC, breaking-up rate, median first-collision time, and
-   gamma(n), R^3(n), FC of a representative J on `settings.side` trials (the
-   best feasible J of the survey; without one, the J with the fewest colliding
-   or breaking-up trials, ties to the highest fitness).
-2. The paper's GA on Flock-Topological-v0 with the faithful default (four
-   weights), as the paper did. Where no feasible J exists its initialisation
-   fails, and that is the result.
-3. The "tuned" reading: the first reading of `READINGS` (fixed order, fewest
-   changes first, decided before any run) whose survey found at least two
-   feasible J, so that the GA can start. The GA runs on it; its recommendation is
-   simulated on `settings.trials` trials: gamma(n), R^3(n), FC, and the order of
-   the weights (the paper: J2 > J3 > J4 > J1; gamma > 1/3 up to n = 6, no
-   anti-anisotropy; R^3(n) increasing).
+For every reading of `READINGS` (the faithful default first, then each switch
+alone, the pairs, the triple = "collision-free", variants of the triple, and
+the triple under the metric model's paper reading of the starts and of the
+event checks), `settings.survey_weights` random weight vectors (half uniform
+in [0.001, 0.999]^4, half log-uniform, the same vectors for every reading) are
+each observed on `settings.ga_trials` trials (the GA's feasibility test: a J is
+feasible iff none of its trials collides or breaks up). Reported per reading:
+feasible J, FC, breaking-up rate, median first-collision time, and gamma(n)
+(every border of `settings.borders`), R^3(n), FC of a representative J on
+`settings.side` trials (the best feasible J of the survey; without one, the J
+with the fewest colliding or breaking-up trials, ties to the highest fitness).
+
+The target `topological` also runs `topological-mechanism` (first-contact
+diagnostics, optimizers/reproduce/mechanism.py) and `topological-ga` (the
+paper's GA on the collision-free reading, CMA-ES and SA at its budget,
+optimizers/reproduce/topological_ga.py); each part writes its own JSON and
+can be run alone.
 
 Nothing here changes the defaults: the faithful model stays TopologicalParams().
 """
@@ -35,36 +35,41 @@ import numpy as np
 
 from flock_env.observation import run_observation
 from optimizers.reproduce import common
-from optimizers.reproduce.ga import plot_best_weights, plot_generations, run_ga
 from optimizers.reproduce.optimal_metric import summarise
 
 NAME = "topological"
 FILE = "topological"
 
-#: (name, TopologicalParams overrides). Order of preference for the tuned
-#: reading: the faithful default, then single options from the least to the most
-#: invasive (a warm-up the paper never mentions; the r0 spread, whose "unit
-#: variance" gives |r0| a strange distribution; the density, a Table 5 value;
-#: nearest_separation, which changes an equation), then combinations by the same
-#: ranking.
+_AN = {"speed_rule": "all_nc"}
+_ID = {"separation": "inverse_distance"}
+_R0 = {"r0_std": 0.0}
+_CF = {"reading": "collision-free"}
+
+#: (name, TopologicalParams overrides), fixed before any run: the faithful
+#: default; the three switches of the collision-free reading alone (and the
+#: rejected alternatives: plain unit separation vectors, r0 spread 0.2); their
+#: pairs; the triple; the triple with one switch replaced; the triple under the
+#: metric model's paper reading (uniform starts, events at the samples).
 READINGS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("faithful", {}),
-    ("warmup=2s", {"warmup_frames": 400}),
-    ("r0_std=0.3", {"r0_std": 0.3}),
-    ("r0_std=0.1", {"r0_std": 0.1}),
-    ("density=0.13", {"density": 0.13}),
-    ("nearest_separation", {"nearest_separation": True}),
-    ("r0_std=0.1+density=0.13", {"r0_std": 0.1, "density": 0.13}),
-    ("nearest_separation+r0_std=0.1", {"nearest_separation": True, "r0_std": 0.1}),
-    ("nearest_separation+density=0.13", {"nearest_separation": True, "density": 0.13}),
+    ("speed_rule=all_nc", _AN),
+    ("separation=unit", {"separation": "unit"}),
+    ("separation=inverse_distance", _ID),
+    ("r0_std=0.2", {"r0_std": 0.2}),
+    ("r0_std=0", _R0),
+    ("all_nc+inverse_distance", {**_AN, **_ID}),
+    ("all_nc+r0_std=0", {**_AN, **_R0}),
+    ("inverse_distance+r0_std=0", {**_ID, **_R0}),
+    ("collision-free", _CF),
+    ("collision-free, separation=unit", {**_CF, "separation": "unit"}),
+    ("collision-free, r0_std=0.2", {**_CF, "r0_std": 0.2}),
+    ("collision-free, uniform starts", {**_CF, "initial_spacing": "uniform"}),
+    ("collision-free, events at samples", {**_CF, "event_check": "samples"}),
     (
-        "nearest_separation+r0_std=0.1+density=0.13",
-        {"nearest_separation": True, "r0_std": 0.1, "density": 0.13},
+        "collision-free, uniform starts + events at samples",
+        {**_CF, "initial_spacing": "uniform", "event_check": "samples"},
     ),
 )
-
-#: GA runs tried on non-faithful readings before giving up.
-MAX_GA_TRIES = 2
 
 WEIGHT_NAMES = (
     "J1 topological cohesion",
@@ -161,70 +166,17 @@ def weight_order(J: list[float]) -> str:
     return " > ".join(f"J{k + 1}" for k in order)
 
 
-def _tuned_reading(
-    settings: common.Settings, readings: list[dict[str, Any]], ga_faithful: dict[str, Any]
-) -> tuple[str | None, dict[str, Any] | None, list[dict[str, Any]]]:
-    """Pick the reading to tune, by a rule fixed before any run, and run its GA.
-
-    The faithful default if its GA found a feasible J. Otherwise the readings of
-    `READINGS` (in order) whose survey found at least 2 feasible J (else at least
-    1) are tried, at most `MAX_GA_TRIES` of them, until one GA ends with a
-    feasible population.
-
-    Returns:
-        (reading name or None, its GA record or None, a summary of every GA
-        that ran, the faithful one first).
-    """
-    attempts = [_attempt("faithful", ga_faithful)]
-    if ga_faithful.get("x") is not None:
-        return "faithful", ga_faithful, attempts
-    others = readings[1:]
-    candidates = [r for r in others if r["feasible_weights"] >= 2] or [
-        r for r in others if r["feasible_weights"] >= 1
-    ]
-    for r in candidates[:MAX_GA_TRIES]:
-        name = r["reading"]
-        ga = run_ga(
-            "Flock-Topological-v0",
-            settings,
-            settings.seed,
-            env_kwargs=dict(READINGS)[name],
-            desc=f"GA topological {name}",
-        )
-        attempts.append(_attempt(name, ga))
-        if ga.get("x") is not None:
-            return name, ga, attempts
-    return None, None, attempts
-
-
-def _attempt(name: str, ga: dict[str, Any]) -> dict[str, Any]:
-    """What one GA run on a reading achieved (JSON-ready)."""
-    keys = (
-        "stop",
-        "evaluations",
-        "episodes",
-        "init_evaluations",
-        "init_feasible",
-        "best_search_gamma",
-        "best_search_J",
-    )
-    return {
-        "reading": name,
-        **{k: ga.get(k) for k in keys},
-        "completed_generations": max(len(ga.get("generations") or []) - 1, 0),
-    }
-
-
-def run(settings: common.Settings) -> dict[str, Any]:
-    """Survey, GA on the faithful default, GA on the tuned reading; write topological.json.
+def run_survey(settings: common.Settings) -> dict[str, Any]:
+    """Survey every reading; write topological[__suffix].json and its figures.
 
     Args:
         settings: The run's settings.
 
     Returns:
-        {"readings": [...], "ga_faithful": {...}, "tuned": {...} or None, ...}.
+        {"readings": [...], "survey_J": [...], "paper": {...}, "figures": [...]}.
     """
     timer = common.Timer()
+    stem = settings.stem(FILE)
     Js = survey_weights(settings)
     readings = [survey(settings, name, ov, Js) for name, ov in READINGS]
     payload: dict[str, Any] = {"readings": readings, "survey_J": Js.tolist()}
@@ -237,45 +189,41 @@ def run(settings: common.Settings) -> dict[str, Any]:
             params, r["representative_J"], seeds, settings, desc=f"J of {r['reading']}"
         )
         r["representative"] = summarise(tr, settings.n_max_for(params))
-    ga_faithful = run_ga(
-        "Flock-Topological-v0", settings, settings.seed, desc="GA topological faithful"
-    )
-    payload["ga_faithful"] = ga_faithful
-    tuned_name, ga, attempts = _tuned_reading(settings, readings, ga_faithful)
-    payload["tuned"] = None
-    payload["ga_attempts"] = attempts
-    if tuned_name is not None and ga is not None:
-        ov = dict(READINGS)[tuned_name]
-        params = common.model_params("topological", settings, **ov)
-        seeds = common.experiment_seeds(settings.seed, "topological/tuned", settings.trials)
-        tr = common.observe(params, ga["x"], seeds, settings, desc="topological tuned J")
-        payload["tuned"] = {
-            "reading": tuned_name,
-            "reading_params": ov,
-            "ga": ga if tuned_name != "faithful" else "see ga_faithful",
-            "J": ga["J"],
-            "x": ga["x"],
-            "weight_order": weight_order(ga["J"]),
-            **summarise(tr, settings.n_max_for(params)),
-        }
     payload["paper"] = {
         "weight_order": "J2 > J3 > J4 > J1",
         "gamma_above_isotropic_up_to": 6,
         "anti_anisotropy": False,
         "r3_monotone_increasing": True,
     }
-    payload["figures"] = _plot(settings, payload)
-    common.write_json(settings, FILE, payload, timer.seconds)
+    payload["figures"] = _plot(settings, payload, stem)
+    common.write_json(settings, stem, payload, timer.seconds)
     return payload
 
 
-def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
+def run(settings: common.Settings) -> dict[str, Any]:
+    """The whole topological reproduction: survey, mechanism diagnostics, GA.
+
+    Args:
+        settings: The run's settings.
+
+    Returns:
+        The survey's payload, with the other parts' payloads under "mechanism"
+        and "ga" (each part also writes its own JSON).
+    """
+    from optimizers.reproduce import mechanism, topological_ga
+
+    payload = run_survey(settings)
+    payload["mechanism"] = mechanism.run(settings)
+    payload["ga"] = topological_ga.run(settings)
+    return payload
+
+
+def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list[str]:
     written: list[str] = []
     readings = payload["readings"]
-    with common.figure(settings, "topological_feasibility", figsize=(8, 4.2), written=written) as (
-        fig,
-        ax,
-    ):
+    with common.figure(
+        settings, f"{stem}_feasibility", figsize=(8, 0.45 * len(readings) + 1.5), written=written
+    ) as (_fig, ax):
         y = np.arange(len(readings))
         ax.barh(y - 0.27, [r["fc"] for r in readings], 0.27, label="FC (share of trials)")
         ax.barh(
@@ -290,74 +238,45 @@ def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
         ax.set_yticks(y, [r["reading"] for r in readings], fontsize=7)
         ax.invert_yaxis()
         ax.set_xlim(0, 1)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="lower right")
         ax.set_title(
             f"topological readings: {readings[0]['weights']} random J x "
             f"{readings[0]['trials_per_weight']} trials each",
             fontsize=9,
         )
+    shown = [r for r in readings if r["representative"]["fc"] < 0.5 or r["reading"] == "faithful"]
     curves = [
         (
             f"{r['reading']}: FC {100 * r['representative']['fc']:.0f}%",
             r["representative"]["gamma"],
             r["representative"]["gamma_sem"],
         )
-        for r in readings
+        for r in shown
     ]
-    tuned = payload["tuned"]
-    if tuned is not None:
-        curves.insert(
-            0,
-            (
-                f"{tuned['reading']}: GA J={np.round(tuned['J'], 3).tolist()}, "
-                f"{tuned['trials']} trials",
-                tuned["gamma"],
-                tuned["gamma_sem"],
-            ),
-        )
     if curves:
         n = list(range(1, len(curves[0][1]) + 1))
-        with common.figure(settings, "topological_gamma_n", figsize=(7, 4.5), written=written) as (
-            fig,
+        with common.figure(settings, f"{stem}_gamma_n", figsize=(7, 4.5), written=written) as (
+            _fig,
             ax,
         ):
             common.plot_gamma_n(ax, n, curves)
             ax.set_title(
-                "topological model (n_c = 6): gamma(n) of each reading's representative J",
-                fontsize=9,
+                "topological (n_c = 6): gamma(n) of each reading's representative J "
+                f"(border {settings.borders[0]}; readings with FC < 50% and the faithful one)",
+                fontsize=8,
             )
-    r3_curves = [
-        (f"{r['reading']}: FC {100 * r['representative']['fc']:.0f}%", r["representative"])
-        for r in readings
-    ]
-    if tuned is not None:
-        r3_curves.insert(0, (f"{tuned['reading']}: GA J", tuned))
-    if r3_curves:
-        with common.figure(settings, "topological_r3", figsize=(6, 4), written=written) as (
-            fig,
-            ax,
-        ):
-            for label, c in r3_curves:
+        with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_f, ax):
+            for r in shown:
+                c = r["representative"]
                 n = list(range(1, len(c["r3"]) + 1))
-                ax.errorbar(n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=label)
+                ax.errorbar(
+                    n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=r["reading"]
+                )
             ax.set_xlabel("neighbour rank n")
             ax.set_ylabel("R^3(n) [m^3]")
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=6)
             ax.set_title(
                 "topological R^3(n) of the final states (paper: increases monotonically)",
                 fontsize=9,
             )
-    if tuned is not None:
-        ga = tuned["ga"] if isinstance(tuned["ga"], dict) else payload["ga_faithful"]
-        with common.figure(
-            settings, "topological_ga", 1, 2, figsize=(10, 3.6), written=written
-        ) as (fig, (a0, a1)):
-            plot_generations(a0, ga, "")
-            a0.set_xlabel("generation")
-            a0.set_ylabel("population fitness gamma(1)")
-            a0.legend(fontsize=7)
-            plot_best_weights(a1, ga, WEIGHT_NAMES)
-            a1.set_xlabel("generation")
-            a1.legend(fontsize=6)
-            fig.suptitle(f"GA on the topological model, reading {tuned['reading']}", fontsize=9)
     return written
