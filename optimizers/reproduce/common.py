@@ -193,7 +193,7 @@ class Settings:
         parts = [f"{k}-{v}" for k, v in sorted(self.env_kwargs.items())]
         if self.tag:
             parts.append(self.tag)
-        clean = [re.sub(r"[^A-Za-z0-9.=+-]", "", p) for p in parts]
+        clean = [re.sub(r"[^A-Za-z0-9._=+-]", "", p) for p in parts]
         return f"{file}{STEM_SEP}{'_'.join(clean)}" if clean else file
 
     @property

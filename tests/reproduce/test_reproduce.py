@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from optimizers.reproduce import TARGETS, add_parser, common, main
-from optimizers.reproduce.runner import build_parser
+from optimizers.reproduce import add_parser, common, main
+from optimizers.reproduce.runner import ALL_TARGETS, build_parser
 
 TINY = [
     "--trials", "3",
@@ -40,6 +40,8 @@ FILES = {
         ["optimal_metric_gamma_n", "optimal_metric_r3", "optimal_metric_angular_map"],
     ),
     "topological": ("topological", ["topological_feasibility"]),
+    "topological-mechanism": ("topological_mechanism", ["topological_mechanism"]),
+    "topological-ga": ("topological_ga", []),
     "structure": ("structure", ["structure"]),
     "border-bias": ("border_bias", ["border_bias"]),
 }
@@ -60,7 +62,7 @@ def _load(out: Path, target: str) -> dict:
 
 
 def test_every_target_is_tested() -> None:
-    assert set(FILES) == set(TARGETS)
+    assert set(FILES) == set(ALL_TARGETS)
 
 
 @pytest.mark.parametrize("target", list(FILES))
@@ -124,16 +126,34 @@ def test_optimal_metric_keys(out: Path) -> None:
 def test_topological_keys(out: Path) -> None:
     data = _load(out, "topological")
     names = [r["reading"] for r in data["readings"]]
-    assert names[0] == "faithful"
+    assert names[0] == "faithful" and "collision-free" in names
     for r in data["readings"]:
         assert 0 <= r["feasible_weights"] <= r["weights"] == 2
         assert r["representative_J"] in data["survey_J"]
         assert len(r["representative"]["gamma"]) == 8
-    assert data["ga_attempts"][0]["reading"] == "faithful"
-    assert "stop" in data["ga_faithful"]
-    if data["tuned"] is not None:
-        assert len(data["tuned"]["gamma"]) == 8
-        assert data["tuned"]["weight_order"].count(">") == 3
+        assert set(r["representative"]["borders"]) == set(common.DEFAULT_BORDERS)
+
+
+def test_topological_mechanism_keys(out: Path) -> None:
+    data = _load(out, "topological-mechanism")
+    assert next(iter(data["readings"])) == "faithful"
+    for r in data["readings"].values():
+        assert r["contacts"] == sum(r["geometry_counts"].values()) <= r["trials"] == 3
+        assert 0.0 <= r["small_r0_pair_chance"] <= 1.0
+        assert len(r["speed_spread"]) == len(r["speed_spread_t"])
+
+
+def test_topological_ga_keys(out: Path) -> None:
+    data = _load(out, "topological-ga")
+    assert data["reading"] == {"reading": "collision-free"}
+    assert [r["optimizer"] for r in data["runs"]] == ["ga"]
+    # CMA-ES and SA ran at the episodes the GA seed spent.
+    assert [b["optimizer"] for b in data["baselines"]] == ["cmaes", "sa"]
+    for b in data["baselines"]:
+        assert b["budget"] == max(data["runs"][0]["episodes"], 1)
+    if data["best"] is not None:
+        assert data["best"]["trials"] == 3
+        assert data["best"]["weight_order"].count(">") == 3
 
 
 def test_structure_keys(out: Path) -> None:
@@ -258,7 +278,107 @@ def test_report_stems_are_the_target_files() -> None:
     import importlib
 
     from optimizers.reproduce import report
-    from optimizers.reproduce.runner import TARGETS
 
-    files = tuple(importlib.import_module(m).FILE for m in TARGETS.values())
+    files = tuple(importlib.import_module(m).FILE for m in ALL_TARGETS.values())
     assert report.STEMS == files
+
+
+def test_env_kwargs_reach_the_models_that_accept_them(tmp_path: Path) -> None:
+    s = common.Settings(out=tmp_path, env_kwargs={"n_c": 5, "R_over_R0": 2.0, "eta": 1.5})
+    assert s.model_kwargs("topological") == {"n_c": 5, "eta": 1.5}
+    assert s.model_kwargs("metric") == {"R_over_R0": 2.0, "eta": 1.5}
+    assert common.model_params("topological", s).n_c == 5
+    assert common.model_params("metric", s).R == pytest.approx(2.0 * 1.09)
+    assert s.stem("table3") == "table3__R_over_R0-2.0_eta-1.5_n_c-5"
+    assert common.Settings(out=tmp_path).stem("table3") == "table3"
+    assert common.Settings(out=tmp_path, tag="s1").stem("ga") == "ga__s1"
+    with pytest.raises(ValueError, match="no_such_field"):
+        common.Settings(out=tmp_path, env_kwargs={"no_such_field": 1})
+    with pytest.raises(ValueError, match="n_c"):  # a value no model accepts
+        common.Settings(out=tmp_path, env_kwargs={"n_c": 0})
+    with pytest.raises(ValueError, match="border"):
+        common.Settings(out=tmp_path, borders=("none", "nope"))
+
+
+def test_borders_are_measured_on_the_same_runs(tmp_path: Path) -> None:
+    from flock_env.observation import run_observation
+
+    s = common.Settings(
+        out=tmp_path, trials=3, params={"n_agents": 20, "n_samples": 3}, progress=False
+    )
+    p = common.model_params("metric", s)
+    seeds = common.experiment_seeds(0, "borders", 3)
+    J = (0.19, 0.895, 1.0)
+    both = common.observe(p, J, seeds, s, n_max=4, borders=("sphere", "none"))
+    alone = common.observe(p, J, seeds, s, n_max=4, borders=("none",))
+    np.testing.assert_array_equal(both.by_border["none"].gamma, alone.gamma)
+    np.testing.assert_array_equal(both.X, alone.X)
+    # The observation loop is the env's: the same numbers as run_observation.
+    for b in ("none", "sphere"):
+        o = run_observation(p, J, 3, None, n_max=4, border=b, state=common.initial_states(p, seeds))
+        np.testing.assert_array_equal(both.by_border[b].gamma, o.gamma)
+        np.testing.assert_array_equal(both.collided, o.collided)
+        np.testing.assert_array_equal(both.collision_frame, o.collision_frame)
+
+
+def test_reproduce_prints_its_table_and_names_the_reading(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    args = ["table3", "--out", str(tmp_path), *TINY, "--env-kwarg", "eta=1.5"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "| [eta-1.5] Table 3 Crowded" in printed
+    data = json.loads((tmp_path / "table3__eta-1.5.json").read_text())
+    assert data["params"]["eta"] == 1.5
+    assert set(data["crowded"]["borders"]) == set(common.DEFAULT_BORDERS)
+    assert (tmp_path / "table3__eta-1.5_angular_maps.png").is_file()
+    assert not (tmp_path / "table3.json").exists()
+
+
+def test_separation_direction_is_read_from_the_kernel() -> None:
+    from flock_env.params import TopologicalParams
+    from optimizers.reproduce.mechanism import separation_directions
+
+    p = TopologicalParams(n_agents=3, n_c=1)
+    X = np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [10.0, 0.0, 0.0]]])
+    V = np.tile([0.0, 0.05, 0.0], (1, 3, 1))
+    u = separation_directions(X, V, np.full((1, 3), 0.73), p)
+    # Agent 0's nearest (agent 1) is inside R_1 = 0.73 m: pushed away from it.
+    np.testing.assert_allclose(u[0, 0], [-1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(u[0, 1], [1.0, 0.0, 0.0], atol=1e-12)
+    # Agent 2's nearest is 9.9 m away: no separation.
+    np.testing.assert_array_equal(u[0, 2], 0.0)
+
+
+@pytest.mark.parametrize(
+    ("vj", "xj", "expected"),
+    [
+        ((-1.0, 0.0, 0.0), (0.1, 0.0, 0.0), "head-on"),
+        ((0.0, 1.0, 0.0), (0.1, 0.0, 0.0), "oblique"),
+        ((1.0, 0.05, 0.0), (0.1, 0.0, 0.0), "overtaking"),
+        ((1.0, 0.05, 0.0), (0.0, 0.1, 0.0), "side-by-side"),
+    ],
+)
+def test_contact_geometry_classes(vj: tuple, xj: tuple, expected: str) -> None:
+    from optimizers.reproduce.mechanism import _classify
+
+    got = _classify(np.zeros(3), np.array(xj), np.array([1.0, 0.0, 0.0]), np.array(vj))
+    assert got == expected
+
+
+def test_readings_table_gives_a_verdict_per_row(out: Path, tmp_path: Path) -> None:
+
+    from optimizers.reproduce import report
+
+    d = json.loads((out / "table3.json").read_text())
+    d["crowded"].update(fc=1.0, trials=1000)  # agrees with the paper's 100%
+    (tmp_path / "table3.json").write_text(json.dumps(d))
+    d["crowded"]["fc"] = 0.5  # a paper-reading file that disagrees
+    (tmp_path / "table3__reading-paper.json").write_text(json.dumps(d))
+    rows = report.readings_rows(tmp_path)
+    fc = next(r for r in rows if r[0] == "Table 3 Crowded: FC [95% CI]")
+    assert len(fc) == 5 and fc[-1] == "agrees: SPEC"
+    assert all(r[-1] for r in rows)
+    assert report.rate_agrees(0.0, 1000, 0.0) and not report.rate_agrees(0.0, 1000, 0.1793)
+    assert report.gamma_agrees(0.80, 0.001, 0.03, 0.797)
+    assert not report.gamma_agrees(0.85, 0.001, 0.03, 0.797)
