@@ -498,6 +498,7 @@ ROWS: dict[str, Callable[[dict[str, Any]], list[Row]]] = {
     "ga": _rows_ga,
     "optimal-metric": _rows_optimal,
     "topological": _rows_topological,
+    "topological-survey": _rows_topological,
     "topological-mechanism": _rows_mechanism,
     "topological-ga": _rows_topological_ga,
     "structure": _rows_structure,
@@ -524,8 +525,12 @@ def _file_rows(target: str, path: Path) -> list[Row]:
 def rows(out: Path) -> list[Row]:
     """The table rows from the JSON files in `out` (every reading's file of every target)."""
     table: list[Row] = []
+    done: set[str] = set()
     for target in ALL_TARGETS:
         stem = STEMS_BY_TARGET[target]
+        if stem in done:
+            continue
+        done.add(stem)
         for path in files(out, stem):
             table.extend(_file_rows(target, path))
     return table
@@ -548,10 +553,14 @@ def target_markdown(target: str, path: Path) -> str:
     return _table(_file_rows(target, path))
 
 
-#: JSON stems of the targets (each module's FILE: its name with "_" for "-"), in
-#: the order `reproduce all` runs them, then the parts.
-STEMS_BY_TARGET: dict[str, str] = {name: name.replace("-", "_") for name in ALL_TARGETS}
-STEMS: tuple[str, ...] = tuple(STEMS_BY_TARGET.values())
+#: JSON stem of every target (its module's FILE: its name with "_" for "-"; the
+#: survey part writes the topological target's file).
+STEMS_BY_TARGET: dict[str, str] = {
+    name: "topological" if name == "topological-survey" else name.replace("-", "_")
+    for name in ALL_TARGETS
+}
+#: The distinct stems, in the order `reproduce all` runs them, then the parts.
+STEMS: tuple[str, ...] = tuple(dict.fromkeys(STEMS_BY_TARGET.values()))
 
 
 def timings(out: Path) -> str:
@@ -616,10 +625,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 # --------------------------------------------------------------------------- readings side by side
 
 #: Trials behind the paper's numbers (its "1000 trials"), for the paper's own sampling error.
@@ -660,6 +665,11 @@ def _verdict(hits: list[str], cells: int) -> str:
     return ("agrees: " + ", ".join(hits)) if hits else "neither reading agrees"
 
 
+def _by_border(d: dict[str, Any]) -> dict[str, Any]:
+    """A result's per-border entries; files written before borders existed hold "none" only."""
+    return d.get("borders") or {d.get("border", "none"): d}
+
+
 def _first_run(ranks: list[int]) -> tuple[int, int] | None:
     """(first, last) of the first run of consecutive ranks, None if empty."""
     if not ranks:
@@ -687,7 +697,7 @@ def readings_rows(out: Path) -> list[tuple[str, ...]]:
                 continue
             c = d[case]
             parts = []
-            for b, v in c["borders"].items():
+            for b, v in _by_border(c).items():
                 n += 1
                 ok = gamma_agrees(v["gamma"], v["gamma_sem"], v["gamma_sd_trials"], p["gamma"])
                 if ok:
@@ -724,7 +734,7 @@ def readings_rows(out: Path) -> list[tuple[str, ...]]:
                 cells.append("-")
                 continue
             parts = []
-            for b, v in d["borders"].items():
+            for b, v in _by_border(d).items():
                 n += 1
                 k = d["j3"].index(v["gamma_peak_j3"])
                 ok = abs(v["gamma_peak"] - 0.70) <= 1.96 * v["gamma_sem"][k] * 2**0.5 and (
@@ -779,9 +789,9 @@ def readings_rows(out: Path) -> list[tuple[str, ...]]:
                 ok = abs(r["best_search_gamma"] - 0.796) <= 0.02
                 if ok:
                     hits.append(f"{lbl}/seed {r['seed']}")
-                hb = ", ".join(f"{b} {v['gamma']:.3f}" for b, v in h["borders"].items())
+                hb = ", ".join(f"{b} {v['gamma']:.3f}" for b, v in _by_border(h).items())
                 parts.append(
-                    f"seed {r['seed']} (fitness {r['fitness_border']}): best "
+                    f"seed {r['seed']} (fitness {r.get('fitness_border', 'none')}): best "
                     f"{r['best_search_gamma']:.3f}{' *' if ok else ''}, held-out {hb}, "
                     f"J = {tuple(round(v, 2) for v in r['J'])}"
                 )
@@ -803,7 +813,7 @@ def readings_rows(out: Path) -> list[tuple[str, ...]]:
                     cells.append("-")
                     continue
                 parts = []
-                for b, v in d["paper_J"]["borders"].items():
+                for b, v in _by_border(d["paper_J"]).items():
                     n += 1
                     if q == "gamma(1)":
                         ok = gamma_agrees(
@@ -857,3 +867,7 @@ def readings_markdown(out: Path) -> str:
         + "\n"
     )
     return head + "".join("| " + " | ".join(r) + " |\n" for r in readings_rows(out))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

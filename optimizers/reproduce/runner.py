@@ -31,6 +31,7 @@ TARGETS: dict[str, str] = {
 #: Parts of a target that can also be run alone (`topological` runs both after
 #: its survey); not run a second time by `all`.
 PARTS: dict[str, str] = {
+    "topological-survey": "optimizers.reproduce.topological_survey",
     "topological-mechanism": "optimizers.reproduce.mechanism",
     "topological-ga": "optimizers.reproduce.topological_ga",
 }

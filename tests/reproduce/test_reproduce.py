@@ -40,6 +40,7 @@ FILES = {
         ["optimal_metric_gamma_n", "optimal_metric_r3", "optimal_metric_angular_map"],
     ),
     "topological": ("topological", ["topological_feasibility"]),
+    "topological-survey": ("topological", ["topological_feasibility"]),
     "topological-mechanism": ("topological_mechanism", ["topological_mechanism"]),
     "topological-ga": ("topological_ga", []),
     "structure": ("structure", ["structure"]),
@@ -279,8 +280,10 @@ def test_report_stems_are_the_target_files() -> None:
 
     from optimizers.reproduce import report
 
-    files = tuple(importlib.import_module(m).FILE for m in ALL_TARGETS.values())
+    files = tuple(dict.fromkeys(importlib.import_module(m).FILE for m in ALL_TARGETS.values()))
     assert report.STEMS == files
+    for name, module in ALL_TARGETS.items():
+        assert report.STEMS_BY_TARGET[name] == importlib.import_module(module).FILE
 
 
 def test_env_kwargs_reach_the_models_that_accept_them(tmp_path: Path) -> None:
