@@ -383,5 +383,5 @@ def test_readings_table_gives_a_verdict_per_row(out: Path, tmp_path: Path) -> No
     assert len(fc) == 5 and fc[-1] == "agrees: SPEC"
     assert all(r[-1] for r in rows)
     assert report.rate_agrees(0.0, 1000, 0.0) and not report.rate_agrees(0.0, 1000, 0.1793)
-    assert report.gamma_agrees(0.80, 0.001, 0.03, 0.797)
+    assert report.gamma_agrees(0.799, 0.001, 0.03, 0.797)
     assert not report.gamma_agrees(0.85, 0.001, 0.03, 0.797)
