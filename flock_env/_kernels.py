@@ -45,7 +45,8 @@ def _unit(x: float, y: float, z: float) -> tuple[float, float, float]:
     """unit(v) = v/|v|, and unit(0) = 0 (SPEC section 2)."""
     n = math.sqrt(x * x + y * y + z * z)
     if n > 0.0:
-        return x / n, y / n, z / n
+        inv = 1.0 / n  # one division, not three (within an ulp of x / n)
+        return x * inv, y * inv, z * inv
     return 0.0, 0.0, 0.0
 
 
@@ -280,8 +281,8 @@ SEPARATIONS = {"raw": SEP_RAW, "unit": SEP_UNIT, "inverse_distance": SEP_INVERSE
 
 
 @njit(inline="always")
-def _separation_weight(r: float, separation: int) -> float:
-    """Weight of X_j(n) - X_i (at distance r > 0 m) in the sum of v_MS; 0 at r = 0.
+def _separation_weight(d2: float, separation: int) -> float:
+    """Weight of X_j(n) - X_i (at squared distance d2 = r^2 in m^2) in the sum of v_MS.
 
     SEP_RAW: 1 (eq:VS_topo_mod); SEP_UNIT: 1/r (unit vectors); SEP_INVERSE_DISTANCE:
     1/r^2 (unit vectors weighted by 1/r). A coincident neighbour (r = 0) has no
@@ -289,38 +290,125 @@ def _separation_weight(r: float, separation: int) -> float:
     """
     if separation == SEP_RAW:
         return 1.0
-    if r <= 0.0:
+    if d2 <= 0.0:
         return 0.0
     if separation == SEP_UNIT:
-        return 1.0 / r
-    return 1.0 / (r * r)
+        return 1.0 / math.sqrt(d2)
+    return 1.0 / d2
+
+
+#: n_c with a selection compiled for it (its compare-exchange chain unrolled and
+#: held in registers); other n_c take the generic selection (about 1.6x slower).
+UNROLLED_NC = 6
 
 
 @njit(inline="always")
-def _select_nearest(row: np.ndarray, i: int, n_c: int, dist: np.ndarray, idx: np.ndarray) -> None:
-    """dist[:n_c], idx[:n_c] = the n_c smallest row[j], j != i, ascending.
+def _select_unrolled(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    lo: int,
+    hi: int,
+    K: int,
+    topd: np.ndarray,
+    topj: np.ndarray,
+) -> None:
+    """T_i for i = lo..hi-1, the n_c = K nearest others, sorted.
 
-    Insertion into a sorted list; the strict > keeps the lower index first among
-    equal distances.
+    topd[k, i - lo], topj[k, i - lo] = the k-th smallest |X_j - X_i|^2 (m^2) over
+    j != i, ascending, and its index j (as a float); x, y, z: (N,) positions in m
+    of one flock.
+
+    One pass over j; for each j the loop over i is branch-free and vectorises: j
+    enters every agent's sorted list by a chain of K compare-exchanges (a sorting
+    network for one new element). The order is by (distance, index), so among
+    equal distances the lower index comes first, as with a stable sort (an
+    element pushed down the chain by j must stay before its equals). K must be a
+    compile-time constant here (so that the chain unrolls into registers); see
+    `_select_generic`.
     """
-    m = 0
-    for j in range(row.shape[0]):
-        if j == i:
-            continue
-        d2 = row[j]
-        if m < n_c or d2 < dist[m - 1]:
-            p = m if m < n_c else n_c - 1
-            while p > 0 and dist[p - 1] > d2:
-                dist[p] = dist[p - 1]
-                idx[p] = idx[p - 1]
-                p -= 1
-            dist[p] = d2
-            idx[p] = j
-            if m < n_c:
-                m += 1
+    m = hi - lo
+    for k in range(K):
+        for ii in range(m):
+            topd[k, ii] = np.inf
+            topj[k, ii] = -1.0
+    for j in range(x.shape[0]):
+        xj = x[j]
+        yj = y[j]
+        zj = z[j]
+        fj = float(j)
+        for ii in range(m):
+            i = lo + ii
+            dx = x[i] - xj
+            dy = y[i] - yj
+            dz = z[i] - zj
+            d = dx * dx + dy * dy + dz * dz
+            d = np.inf if i == j else d
+            c = fj
+            for k in range(K):
+                t = topd[k, ii]
+                tj = topj[k, ii]
+                # (d, c) before (t, tj) in the order (distance, index)
+                less = (d < t) | ((d == t) & (c < tj))
+                topd[k, ii] = d if less else t
+                topj[k, ii] = c if less else tj
+                d = t if less else d
+                c = tj if less else c
 
 
-@njit(inline="always", fastmath=_FAST)
+@njit(inline="always")
+def _select_generic(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    lo: int,
+    hi: int,
+    K: int,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    cur: np.ndarray,
+) -> None:
+    """`_select_unrolled` for any K (a runtime value).
+
+    The same compare-exchange chain, one vectorised pass over i per rank k, the
+    travelling element kept in cur (2, N) scratch.
+    """
+    m = hi - lo
+    for k in range(K):
+        for ii in range(m):
+            topd[k, ii] = np.inf
+            topj[k, ii] = -1.0
+    dcur = cur[0]
+    ccur = cur[1]
+    for j in range(x.shape[0]):
+        xj = x[j]
+        yj = y[j]
+        zj = z[j]
+        fj = float(j)
+        for ii in range(m):
+            i = lo + ii
+            dx = x[i] - xj
+            dy = y[i] - yj
+            dz = z[i] - zj
+            d = dx * dx + dy * dy + dz * dz
+            dcur[ii] = np.inf if i == j else d
+            ccur[ii] = fj
+        for k in range(K):
+            tk = topd[k]
+            jk = topj[k]
+            for ii in range(m):
+                t = tk[ii]
+                tj = jk[ii]
+                d = dcur[ii]
+                c = ccur[ii]
+                less = (d < t) | ((d == t) & (c < tj))
+                tk[ii] = d if less else t
+                jk[ii] = c if less else tj
+                dcur[ii] = t if less else d
+                ccur[ii] = tj if less else c
+
+
+@njit(inline="always")
 def _topological_agent(
     S: np.ndarray,
     src: int,
@@ -336,21 +424,19 @@ def _topological_agent(
     speed_rule: int,
     separation: int,
     eta: float,
-    row: np.ndarray,
-    dist: np.ndarray,
-    idx: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    ii: int,
     cbrt: np.ndarray,
-) -> float:
+) -> None:
     """Write agent i of flock b at the next frame into S[1 - src] (topological model).
 
-    row (N,), dist (n_c,) and idx (n_c,) are scratch; cbrt[n - 1] = n^(1/3).
+    topd[:n_c, ii], topj[:n_c, ii]: T_i, the squared distances (m^2, ascending) and
+    indices of agent i's n_c nearest others (`_select_*`); cbrt[n - 1] = n^(1/3).
     speed_rule: SPEED_INSIDE_RN or SPEED_ALL_NC; separation: SEP_RAW, SEP_UNIT or
     SEP_INVERSE_DISTANCE (docs/MODEL.md, "Readings").
-    Returns agent i's nearest-neighbour distance in m in the input state.
     """
     dst = 1 - src
-    _distances_row(S, src, b, i, row)
-    _select_nearest(row, i, n_c, dist, idx)  # T_i: the n_c nearest others
     xi = S[src, 0, b, i]
     yi = S[src, 1, b, i]
     zi = S[src, 2, b, i]
@@ -368,7 +454,7 @@ def _topological_agent(
     n_in = 0
     ri = abs(r0[b, i])
     for n in range(n_c):
-        j = idx[n]
+        j = int(topj[n, ii])
         dx = S[src, 0, b, j] - xi
         dy = S[src, 1, b, j] - yi
         dz = S[src, 2, b, j] - zi
@@ -379,25 +465,27 @@ def _topological_agent(
         ay += S[src, 4, b, j]
         az += S[src, 5, b, j]
         spd_all += sp[b, j]
-        # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod)
-        r = math.sqrt(dist[n])
-        if r < ri * cbrt[n]:
+        # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod),
+        # compared as r^2 < R_n^2 (no square root).
+        d2 = topd[n, ii]
+        rn = ri * cbrt[n]
+        if d2 < rn * rn:
             if separation == SEP_RAW:
                 sx += dx
                 sy += dy
                 sz += dz
             else:
-                w = _separation_weight(r, separation)
+                w = _separation_weight(d2, separation)
                 sx += w * dx
                 sy += w * dy
                 sz += w * dz
             spd += sp[b, j]
             n_in += 1
-    if nearest_separation and math.sqrt(dist[0]) < R0:
+    if nearest_separation and topd[0, ii] < R0 * R0:
         # Non-faithful option: the metric model's nearest-neighbour separation
         # added to the topological sum, with the same weight (docs/MODEL.md).
-        j = idx[0]
-        w = _separation_weight(math.sqrt(dist[0]), separation)
+        j = int(topj[0, ii])
+        w = _separation_weight(topd[0, ii], separation)
         sx += w * (S[src, 0, b, j] - xi)
         sy += w * (S[src, 1, b, j] - yi)
         sz += w * (S[src, 2, b, j] - zi)
@@ -405,7 +493,7 @@ def _topological_agent(
     utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
     # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
     uax, uay, uaz = _unit(ax, ay, az)
-    # v_MS = -unit(sum_n Theta(...) (X_j(n) - X_i))  (eq:VS_topo_mod)
+    # v_MS = -unit(sum_n Theta(...) w_n (X_j(n) - X_i))  (eq:VS_topo_mod, w_n = 1 raw)
     umx, umy, umz = _unit(sx, sy, sz)
     # v_GC = unit(mean_all X_j - X_i)  (eq:VGC_topo, with the mean)
     ugx, ugy, ugz = _unit(com[b, 0] - xi, com[b, 1] - yi, com[b, 2] - zi)
@@ -434,7 +522,6 @@ def _topological_agent(
     S[dst, 0, b, i] = xi + s * ex
     S[dst, 1, b, i] = yi + s * ey
     S[dst, 2, b, i] = zi + s * ez
-    return math.sqrt(dist[0])
 
 
 # ----------------------------------------------------------------------------------
@@ -464,7 +551,6 @@ def _frame(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     t: int,
     cbrt: np.ndarray,
 ) -> None:
@@ -482,7 +568,7 @@ def _frame(
     else:
         _frame_topological(
             S, src, sp, com, J, r0, b, lo, hi, n_c, R0, nearest_separation, speed_rule,
-            separation, eta, nn, rows, dists, idxs, t, cbrt,
+            separation, eta, nn, rows, dists, t, cbrt,
         )  # fmt: skip
 
 
@@ -503,7 +589,7 @@ def _frame_metric(
     t: int,
 ) -> None:
     """`_frame` of the metric model. Reassociated sums: the loops over j vectorise."""
-    row = rows[t]
+    row = rows[t, 0]
     for i in range(lo, hi):
         nn[b, i] = _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
 
@@ -528,7 +614,6 @@ def _frame_topological(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     t: int,
     cbrt: np.ndarray,
 ) -> None:
@@ -537,14 +622,23 @@ def _frame_topological(
     Its sums over the n_c neighbours are short; reassociating them would let the
     optimiser change results from one calling context to another.
     """
-    row = rows[t]
-    dist = dists[t]
-    idx = idxs[t]
+    topd = dists[t, 0]
+    topj = dists[t, 1]
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    # T_i of agents lo..hi-1; the n_c of the paper gets the unrolled selection.
+    if n_c == UNROLLED_NC:
+        _select_unrolled(x, y, z, lo, hi, UNROLLED_NC, topd, topj)
+    else:
+        _select_generic(x, y, z, lo, hi, n_c, topd, topj, rows[t])
     for i in range(lo, hi):
-        nn[b, i] = _topological_agent(
+        ii = i - lo
+        _topological_agent(
             S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, speed_rule,
-            separation, eta, row, dist, idx, cbrt,
+            separation, eta, topd, topj, ii, cbrt,
         )  # fmt: skip
+        nn[b, i] = math.sqrt(topd[0, ii])
 
 
 @njit(cache=True)
@@ -558,7 +652,7 @@ def _final_nn(
     S: np.ndarray, src: int, b: int, lo: int, hi: int, nn: np.ndarray, rows: np.ndarray, t: int
 ) -> None:
     """nn[b, i] = nearest-neighbour distance in m of agent i in S[src], i = lo..hi-1."""
-    row = rows[t]
+    row = rows[t, 0]
     for i in range(lo, hi):
         nn[b, i] = _nearest(S, src, b, i, row)
 
@@ -585,7 +679,6 @@ def _advance_flock(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     t: int,
     cbrt: np.ndarray,
 ) -> None:
@@ -596,7 +689,7 @@ def _advance_flock(
         _stats(S, src, b, sp, com)
         _frame(
             model, S, src, sp, com, J, r0, b, 0, N, R, R0, eta, n_c, nearest_separation,
-            speed_rule, separation, nn, rows, dists, idxs, t, cbrt,
+            speed_rule, separation, nn, rows, dists, t, cbrt,
         )  # fmt: skip
         if f > 0:  # nn describes the input state, i.e. the state after frame f - 1
             min_nn[b, f - 1] = nn[b].min()
@@ -627,7 +720,6 @@ def _run_by_flock(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     cbrt: np.ndarray,
 ) -> None:
     """Driver "flocks": each thread runs every frame of its share of the flocks."""
@@ -635,7 +727,7 @@ def _run_by_flock(
         t = numba.get_thread_id()
         _advance_flock(
             model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
-            n_frames, min_nn, radius, sp, com, nn, rows, dists, idxs, t, cbrt,
+            n_frames, min_nn, radius, sp, com, nn, rows, dists, t, cbrt,
         )  # fmt: skip
 
 
@@ -660,14 +752,13 @@ def _run_serial(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     cbrt: np.ndarray,
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
         _advance_flock(
             model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
-            n_frames, min_nn, radius, sp, com, nn, rows, dists, idxs, 0, cbrt,
+            n_frames, min_nn, radius, sp, com, nn, rows, dists, 0, cbrt,
         )  # fmt: skip
 
 
@@ -696,7 +787,6 @@ def _run_by_agent(
     nn: np.ndarray,
     rows: np.ndarray,
     dists: np.ndarray,
-    idxs: np.ndarray,
     cbrt: np.ndarray,
 ) -> None:
     """Driver "agents": every frame is split over chunks of AGENT_CHUNK agents."""
@@ -714,7 +804,7 @@ def _run_by_agent(
             t = numba.get_thread_id()
             _frame(
                 model, S, src, sp, com, J, r0, b, lo, hi, R, R0, eta, n_c, nearest_separation,
-                speed_rule, separation, nn, rows, dists, idxs, t, cbrt,
+                speed_rule, separation, nn, rows, dists, t, cbrt,
             )  # fmt: skip
         for b in range(B):
             if f > 0:
@@ -794,9 +884,8 @@ def run(
     args = (
         model, S, J, r0, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
         n_frames, min_nn, radius,
-        np.empty((B, N)), np.empty((B, 3)), np.empty((B, N)), np.empty((slots, N)),
-        np.empty((slots, k)),
-        np.zeros((slots, k), dtype=np.int64), _cube_roots(k),
+        np.empty((B, N)), np.empty((B, 3)), np.empty((B, N)), np.empty((slots, 2, N)),
+        np.empty((slots, 2, k, N)), _cube_roots(k),
     )  # fmt: skip
     if driver == "flocks":
         _run_by_flock(*args)

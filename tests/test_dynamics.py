@@ -211,6 +211,23 @@ def test_topological_switches_match_reference(switches: dict[str, object], r0_st
         X, V = X_pkg, V_pkg
 
 
+@pytest.mark.parametrize("n_c", [1, 3, 6, 7, 12])
+def test_topological_any_n_c_matches_reference(n_c: int) -> None:
+    """The unrolled (n_c = 6) and the generic neighbour selection, with ties."""
+    rng = np.random.default_rng(100 + n_c)
+    p = TopologicalParams(n_agents=45, n_c=n_c, r0_std=0.5, separation="unit")
+    X, V, r0 = _hand_made_state(p, 3, rng)
+    X[0, 7] = X[0, 3]
+    X[2, 10:13] = X[2, 20]  # three agents coincident with a fourth
+    J = _weights(rng, p, 3, per_agent=False)
+    for frame in range(3):
+        X_pkg, V_pkg = _step(X, V, J, r0, p)
+        X_ref, V_ref = _ref_step(X, V, J, r0, p)
+        _assert_close(V_pkg, V_ref, f"V after frame {frame}")
+        _assert_close(X_pkg, X_ref, f"X after frame {frame}")
+        X, V = X_pkg, V_pkg
+
+
 def test_collision_free_reading_reaches_the_kernel() -> None:
     """reading="collision-free" gives the kernel all_nc + inverse_distance (not faithful)."""
     rng = np.random.default_rng(17)
