@@ -1,0 +1,298 @@
+"""Uniform grids (cell lists) for large flocks in numba; private, shared with the measures.
+
+All-pairs neighbour searches cost O(N^2) per frame. From `GRID_MIN_N` agents on,
+the kernels (`flock_env._kernels`) and `knn_flock` bin the agents of a flock into a
+uniform grid of cubic cells and search only the cells near each agent: O(N) per
+frame at a fixed density. The results are those of the all-pairs search (the
+same neighbours, in the same order, ties by the lower index), so the switch is
+invisible except for the time.
+
+A grid of one flock lives in three arrays (built by `build`):
+    geom (7,) float64    origin x, y, z (m), cell side h (m), nx, ny, nz (cells per
+                         axis); cell (cx, cy, cz) has the linear index
+                         cx + nx (cy + ny cz), so the cells of one x-row are
+                         consecutive
+    start (C + 1,) int64 the agents of cell c are order[start[c]:start[c + 1]];
+                         C <= max_cells(N)
+    order (N,) int64     agent indices sorted by cell (a counting sort: stable, so
+                         ascending index within a cell)
+
+Entry points for other modules:
+    knn_flock(P, k, d2, idx, use_grid)  compiled (call it from numba): the k nearest
+                                        other agents of every agent of one flock
+    knn(X, k)                           Python: B flocks, returns (dist, idx)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+#: From this many agents on, neighbour searches use the grid (below, all pairs).
+#: Near the measured crossing point of the two (docs/MODEL.md, "Kernels").
+GRID_MIN_N = 400
+
+#: Mean number of agents per cell the k-NN grid aims at, per 6 neighbours.
+_KNN_PER_CELL = 2.0
+#: At most this many cells per agent (bounds the memory of sparse or elongated flocks).
+_CELLS_PER_AGENT = 4
+
+
+@njit(cache=True)
+def max_cells(N: int) -> int:
+    """The largest number of cells `build` uses for N agents (size start as C + 1)."""
+    return _CELLS_PER_AGENT * N + 27
+
+
+@njit(inline="always")
+def _axis_cell(v: float, o: float, h: float, n: int) -> int:
+    c = math.floor((v - o) / h)
+    return min(max(c, 0), n - 1)
+
+
+@njit(cache=True)
+def build(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    h: float,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+) -> None:
+    """Bin the N agents at (x, y, z) (each (N,), m) into cells of side >= h (m).
+
+    The side grows (x 1.5 at a time) while more than max_cells(N) cells would be
+    needed (an isolated agent far away, or a very flat flock). Writes geom (7,),
+    start (>= C + 1,) and order (N,); see the module docstring.
+    """
+    N = x.shape[0]
+    lo = np.array([x[0], y[0], z[0]])
+    hi = lo.copy()
+    for i in range(1, N):
+        lo[0] = min(lo[0], x[i])
+        lo[1] = min(lo[1], y[i])
+        lo[2] = min(lo[2], z[i])
+        hi[0] = max(hi[0], x[i])
+        hi[1] = max(hi[1], y[i])
+        hi[2] = max(hi[2], z[i])
+    side = h if h > 0.0 else 1.0
+    dims = np.empty(3, dtype=np.int64)
+    while True:
+        total = 1
+        for a in range(3):
+            dims[a] = max(1, math.floor((hi[a] - lo[a]) / side) + 1)
+            total *= dims[a]
+        if total <= max_cells(N):
+            break
+        side *= 1.5
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    C = nx * ny * nz
+    geom[0] = lo[0]
+    geom[1] = lo[1]
+    geom[2] = lo[2]
+    geom[3] = side
+    geom[4] = nx
+    geom[5] = ny
+    geom[6] = nz
+    cell = np.empty(N, dtype=np.int64)
+    start[: C + 1] = 0
+    for i in range(N):
+        cx = _axis_cell(x[i], lo[0], side, nx)
+        cy = _axis_cell(y[i], lo[1], side, ny)
+        cz = _axis_cell(z[i], lo[2], side, nz)
+        c = cx + nx * (cy + ny * cz)
+        cell[i] = c
+        start[c + 1] += 1
+    for c in range(C):
+        start[c + 1] += start[c]
+    fill = start[:C].copy()
+    for i in range(N):  # ascending i: stable within a cell
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+
+
+@njit(inline="always")
+def cell_coords(
+    xi: float, yi: float, zi: float, geom: np.ndarray
+) -> tuple[int, int, int, int, int, int]:
+    """(cx, cy, cz, nx, ny, nz): the cell of the point (xi, yi, zi) m and the grid's dims."""
+    h = geom[3]
+    nx = int(geom[4])
+    ny = int(geom[5])
+    nz = int(geom[6])
+    cx = _axis_cell(xi, geom[0], h, nx)
+    cy = _axis_cell(yi, geom[1], h, ny)
+    cz = _axis_cell(zi, geom[2], h, nz)
+    return cx, cy, cz, nx, ny, nz
+
+
+@njit(inline="always")
+def _free(v: float, c: int, s: int, n: int, o: float, h: float) -> tuple[float, bool]:
+    """Along one axis, the margin of the visited cells c - s .. c + s around v.
+
+    Returns (distance in m from v to the nearest face with unvisited cells beyond
+    it, inf if none; whether no face has).
+    """
+    free = np.inf
+    if c - s > 0:
+        free = v - (o + (c - s) * h)
+    if c + s < n - 1:
+        free = min(free, o + (c + s + 1) * h - v)
+    return free, c - s <= 0 and c + s >= n - 1
+
+
+@njit(inline="always")
+def _insert(d: float, fj: float, k: int, topd: np.ndarray, topj: np.ndarray, ii: int) -> None:
+    """Insert (d, index fj) into the sorted column ii of topd, topj (k, M), by (d, j)."""
+    if d > topd[k - 1, ii] or (d == topd[k - 1, ii] and fj > topj[k - 1, ii]):
+        return
+    p = k - 1
+    while p > 0 and (topd[p - 1, ii] > d or (topd[p - 1, ii] == d and topj[p - 1, ii] > fj)):
+        topd[p, ii] = topd[p - 1, ii]
+        topj[p, ii] = topj[p - 1, ii]
+        p -= 1
+    topd[p, ii] = d
+    topj[p, ii] = fj
+
+
+@njit(inline="always")
+def knn_one(
+    i: int,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    k: int,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    ii: int,
+) -> None:
+    """The k nearest others of agent i, by expanding shells of cells (exact).
+
+    x, y, z (N,) m; the grid of `build`; writes column ii of topd (k, M), the
+    squared distances in m^2 ascending, and topj (k, M), the indices as floats,
+    ordered by (distance, index).
+    """
+    N = x.shape[0]
+    for q in range(k):
+        topd[q, ii] = np.inf
+        topj[q, ii] = float(N)  # sorts after every real index
+    xi = x[i]
+    yi = y[i]
+    zi = z[i]
+    h = geom[3]
+    cx, cy, cz, nx, ny, nz = cell_coords(xi, yi, zi, geom)
+    s = 0
+    while True:
+        # The cells at Chebyshev distance exactly s from (cx, cy, cz).
+        for gz in range(max(cz - s, 0), min(cz + s, nz - 1) + 1):
+            for gy in range(max(cy - s, 0), min(cy + s, ny - 1) + 1):
+                full_row = s == 0 or abs(gz - cz) == s or abs(gy - cy) == s
+                step = 1 if full_row else 2 * s
+                for gx in range(cx - s, cx + s + 1, step):
+                    if gx < 0 or gx >= nx:
+                        continue
+                    c = gx + nx * (gy + ny * gz)
+                    for q in range(start[c], start[c + 1]):
+                        j = order[q]
+                        if j == i:
+                            continue
+                        dx = x[j] - xi
+                        dy = y[j] - yi
+                        dz = z[j] - zi
+                        _insert(dx * dx + dy * dy + dz * dz, float(j), k, topd, topj, ii)
+        # Every point outside the visited cube is farther than `free`.
+        fx, ox = _free(xi, cx, s, nx, geom[0], h)
+        fy, oy = _free(yi, cy, s, ny, geom[1], h)
+        fz, oz = _free(zi, cz, s, nz, geom[2], h)
+        if ox and oy and oz:
+            break  # the cube covers the whole grid
+        free = min(fx, fy, fz)
+        # Stop when the k-th is strictly nearer than anything unvisited, so that a
+        # tie with an unvisited point of lower index cannot be missed.
+        if free > 0.0 and topd[k - 1, ii] < free * free:
+            break
+        s += 1
+
+
+@njit(cache=True)
+def knn_cell_side(x: np.ndarray, y: np.ndarray, z: np.ndarray, k: int) -> float:
+    """Cell side in m for a k-NN grid: about _KNN_PER_CELL x k / 6 agents per cell."""
+    N = x.shape[0]
+    vol = max(x.max() - x.min(), 1e-9) * max(y.max() - y.min(), 1e-9)
+    vol *= max(z.max() - z.min(), 1e-9)
+    return (vol * _KNN_PER_CELL * max(k, 1) / 6.0 / N) ** (1.0 / 3.0)
+
+
+@njit(cache=True)
+def knn_flock(P: np.ndarray, k: int, d2: np.ndarray, idx: np.ndarray, use_grid: int = -1) -> None:
+    """The k nearest other points of every point of one flock (compiled; call from numba).
+
+    Exact: the same neighbours as a stable sort of all distances, ordered by
+    (distance, index), so ties go to the lower index.
+
+    Args:
+        P: (N, 3) float64 positions in m, N >= k + 1.
+        k: Number of neighbours, 1 <= k <= N - 1.
+        d2: (N, k) float64 output: squared distances in m^2, ascending per row.
+        idx: (N, k) int64 output: the neighbours' indices into P.
+        use_grid: 1 grid, 0 all pairs, -1 (default) the grid from GRID_MIN_N points.
+    """
+    N = P.shape[0]
+    x = np.ascontiguousarray(P[:, 0])
+    y = np.ascontiguousarray(P[:, 1])
+    z = np.ascontiguousarray(P[:, 2])
+    topd = np.empty((k, N))
+    topj = np.empty((k, N))
+    geom = np.empty(7)
+    start = np.empty(max_cells(N) + 1, dtype=np.int64)
+    order = np.empty(N, dtype=np.int64)
+    if use_grid == 1 or (use_grid < 0 and N >= GRID_MIN_N):
+        build(x, y, z, knn_cell_side(x, y, z, k), geom, start, order)
+    else:
+        build(x, y, z, np.inf, geom, start, order)  # one cell: all pairs
+    for i in range(N):
+        knn_one(i, x, y, z, geom, start, order, k, topd, topj, i)
+        for q in range(k):
+            d2[i, q] = topd[q, i]
+            idx[i, q] = int(topj[q, i])
+
+
+@njit(parallel=True, cache=True)
+def _knn_batch(X: np.ndarray, k: int, d2: np.ndarray, idx: np.ndarray, use_grid: int) -> None:
+    for b in prange(X.shape[0]):
+        knn_flock(X[b], k, d2[b], idx[b], use_grid)
+
+
+def knn(X: np.ndarray, k: int, use_grid: int = -1) -> tuple[np.ndarray, np.ndarray]:
+    """The k nearest other agents of every agent of B flocks.
+
+    Args:
+        X: (B, N, 3) positions in m.
+        k: Number of neighbours, 1 <= k <= N - 1.
+        use_grid: 1 grid, 0 all pairs, -1 (default) chosen from N (GRID_MIN_N).
+
+    Returns:
+        (dist (B, N, k) in m, ascending; idx (B, N, k) int64), ties by lower index.
+    """
+    Xa = np.ascontiguousarray(X, dtype=np.float64)
+    if Xa.ndim != 3 or Xa.shape[2] != 3:
+        raise ValueError(f"X must have shape (B, N, 3), got {Xa.shape}")
+    B, N, _ = Xa.shape
+    if not 1 <= int(k) <= N - 1:
+        raise ValueError(f"k must be in [1, N - 1] = [1, {N - 1}], got {k!r}")
+    if not np.all(np.isfinite(Xa)):
+        raise ValueError("X must be finite")
+    d2 = np.empty((B, N, int(k)))
+    idx = np.empty((B, N, int(k)), dtype=np.int64)
+    _knn_batch(Xa, int(k), d2, idx, int(use_grid))
+    return np.sqrt(d2), idx
+
+
+__all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells"]
