@@ -71,26 +71,10 @@ def default_n_max(n_agents: int) -> int:
     return min(DEFAULT_N_MAX, n_agents - 1)
 
 
-EVENT_CHECKS: tuple[str, ...] = ("every-frame", "samples")
-"""When collisions and breaking-up are checked (FlockParams.event_check)."""
-
-
 def _first_true(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
     """(B,) 1-based index of the first True along axis 1, -1 where none."""
     first = np.argmax(mask, axis=1) + 1
     return np.where(mask.any(axis=1), first, -1).astype(np.int64)
-
-
-def event_check(params: FlockParams) -> str:
-    """The params' event-check rule, "every-frame" (SPEC section 5) or "samples".
-
-    Read with a default so that parameter objects without the field (older
-    pickles, other FlockParams subclasses) keep the SPEC rule.
-    """
-    rule = getattr(params, "event_check", "every-frame")
-    if rule not in EVENT_CHECKS:
-        raise ValueError(f"event_check must be one of {EVENT_CHECKS}, got {rule!r}")
-    return str(rule)
 
 
 def advance_interval(
@@ -136,7 +120,7 @@ def advance_interval(
     n_max = default_n_max(params.n_agents) if n_max is None else n_max
     run = simulate(X, V, J, params, frames, r0=r0)
     min_nn, radius = run.min_nn, run.radius  # (B, frames), the state after each frame
-    if event_check(params) == "samples":
+    if params.event_check == "samples":
         # Only the sample time counts: blank every frame but the last.
         min_nn, radius = min_nn.copy(), radius.copy()
         min_nn[:, :-1] = np.inf

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -99,16 +97,8 @@ def test_bad_weights_raise(bad: tuple[float, ...]) -> None:
 
 
 def with_event_check(p: MetricParams, rule: str) -> MetricParams:
-    """p with `event_check = rule` (a frozen subclass while FlockParams lacks the field)."""
-    if "event_check" in {f.name for f in dataclasses.fields(p)}:
-        return p.replace(event_check=rule)
-
-    @dataclasses.dataclass(frozen=True)
-    class WithRule(MetricParams):
-        event_check: str = rule
-
-    kept = {f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.init}
-    return WithRule(**kept)
+    """p with `event_check = rule`."""
+    return p.replace(event_check=rule)
 
 
 def crossing_pair(offset: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,13 +160,6 @@ def test_run_observation_dates_sample_events_to_sample_times() -> None:
     hit = obs.collision_frame[obs.collided]
     np.testing.assert_array_equal(hit % p.sample_every, 0)
     assert np.all(obs.collision_frame[~obs.collided] == -1)
-
-
-def test_unknown_event_check_raises() -> None:
-    p = with_event_check(MetricParams(n_agents=10, **SHORT), "sometimes")
-    X, V = initial_state(MetricParams(n_agents=10), 1, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="event_check"):
-        advance_interval(X, V, np.ones((1, 3)), p, n_max=1)
 
 
 @pytest.mark.parametrize("n_agents", [2, 3])

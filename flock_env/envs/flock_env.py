@@ -90,7 +90,9 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     ## Starting State
 
     Positions uniform in a ball of volume N / rho with no pair closer than the wing
-    span WS; one common heading, uniform on the sphere or `options["heading"]`;
+    span WS (`initial_spacing="hard-core"`; "uniform", set by the metric
+    `reading="paper"`, drops the hard core, so a pair may start closer than BL);
+    one common heading, uniform on the sphere or `options["heading"]`;
     speeds Gaussian(V', (V' - 1) / 3) m/s, kept > 0; topological r0_i drawn from
     Gaussian(R0, r0_std) (SPEC section 4, `flock_env.dynamics.initial_state`).
     If `warmup_frames` > 0 the first step first flies that many unobserved frames
@@ -124,8 +126,13 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     - `params=None`: a full MetricParams / TopologicalParams.
     - any model parameter, overriding it: n_agents, body_length, wing_span, R0,
       speed, density, eta, frame_rate, speed_variance, breakup_radius,
-      heading_noise, warmup_frames, sample_every, n_samples; metric R_over_R0;
-      topological n_c, r0_std, nearest_separation. An unknown keyword raises TypeError.
+      heading_noise, warmup_frames, sample_every, n_samples, initial_spacing,
+      event_check; metric R_over_R0 and reading ("spec" or "paper": uniform
+      starts and sample-time events); topological n_c, r0_std,
+      nearest_separation, speed_rule, separation and reading ("faithful" or
+      "collision-free"). A reading is a preset of the fields it controls; a field
+      given explicitly wins (`flock_env.params`, docs/MODEL.md "Readings"). An
+      unknown keyword raises TypeError.
     - `model` ("metric"/"topological") and `per_agent` are fixed by the id.
 
     info: "gamma" (n_max,) float64 (filled like the reward, never NaN),

@@ -11,6 +11,7 @@ import pytest
 
 import flock_env  # noqa: F401  (registers the ids)
 from flock_env import measures
+from flock_env.dynamics import simulate
 from flock_env.envs import FlockEnv
 from flock_env.observation import run_observation
 from flock_env.params import MetricParams, TopologicalParams
@@ -312,3 +313,23 @@ def test_topological_flock_smaller_than_the_default_n_c_names_n_agents() -> None
     env = gym.make("Flock-Topological-v0", n_agents=4, n_c=3)
     env.reset(seed=0)
     assert np.isfinite(env.step(env.action_space.sample())[1])
+
+
+@pytest.mark.parametrize("reading", ["spec", "paper"])
+def test_episode_end_follows_the_event_check_of_the_reading(reading: str) -> None:
+    # Crowded weights collide within a few steps; each step's termination is
+    # the reading's event test on the frames flown from the step's start state.
+    env = gym.make("Flock-Metric-v0", reading=reading, n_agents=40, check_breakup=False)
+    base = env.unwrapped
+    assert base.params.event_check == ("samples" if reading == "paper" else "every-frame")
+    env.reset(seed=3)
+    for _ in range(40):
+        X, V = base.positions[None], base.velocities[None]
+        run = simulate(X, V, CROWDED[None], base.params, base.params.sample_every)
+        contact = run.min_nn[0] < base.params.body_length
+        expected = contact[-1] if reading == "paper" else contact.any()
+        _, _, terminated, truncated, info = env.step(CROWDED)
+        assert terminated == expected == info["collided"]
+        if terminated or truncated:
+            break
+    assert terminated
