@@ -333,3 +333,23 @@ def test_episode_end_follows_the_event_check_of_the_reading(reading: str) -> Non
         if terminated or truncated:
             break
     assert terminated
+
+
+@pytest.mark.parametrize("env_id", ["Flock-Metric-PerAgent-v0", "Flock-Topological-PerAgent-v0"])
+def test_large_flocks_step_without_n_by_n_matrices(env_id: str) -> None:
+    # 5,000 agents: one N x N float64 matrix would be 200 MB. The step (one
+    # frame here) and its features must stay far below that in numpy memory.
+    import tracemalloc
+
+    small = gym.make(env_id, n_agents=20, sample_every=1)  # compile first
+    small.reset(seed=0)
+    small.step(small.action_space.sample())
+    env = gym.make(env_id, n_agents=5000, sample_every=1, n_samples=2)
+    env.reset(seed=0)
+    action = np.full(env.action_space.shape, 0.5, dtype=np.float32)
+    tracemalloc.start()
+    obs, reward, _, _, _ = env.step(action)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert obs.shape[0] == 5000 and env.observation_space.contains(obs) and np.isfinite(reward)
+    assert peak < 20e6, f"peak numpy memory of a step {peak / 1e6:.0f} MB"
