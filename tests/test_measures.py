@@ -670,3 +670,17 @@ def test_anisotropy_axis_gives_gamma_and_is_nan_where_m_is_irregular():
     planar = pairs([E_X, E_X, E_Y, E_X, E_Y])
     np.testing.assert_allclose(np.abs(m.anisotropy_axis(planar)), E_Z, atol=1e-14)
     assert np.isnan(m.anisotropy_axis(pairs([E_X, E_X, E_Y, E_Y, E_Z, E_Z]))).all()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_compiled_gamma_matches_the_reference_over_seeds(seed):
+    from tests import gamma_reference as ref
+
+    rng = np.random.default_rng(1000 + seed)
+    x = uniform_ellipsoid(rng, (8, 100), rng.uniform(1.0, 4.0, size=3))
+    v = rng.normal(size=x.shape) * 0.3 + rng.normal(size=(8, 1, 3))
+    orders = [1, 2, 3, 5, 8, 13]
+    for border in BORDERS:
+        got, want = m.gamma(x, v, orders, border), ref.gamma(x, v, orders, border)
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
