@@ -172,7 +172,7 @@ def _select(row: np.ndarray, i: int, k: int, member: np.ndarray, only_members: b
     last = np.inf
     for j in range(row.shape[0]):
         d2 = row[j]
-        if d2 < last and j != i and (member[j] or not only_members):
+        if d2 < last and j != i and (not only_members or member[j]):
             p = k - 1
             while p > 0 and bd[p - 1] > d2:
                 bd[p] = bd[p - 1]
@@ -240,16 +240,24 @@ def _neighbours(
     """
     N = x.shape[0]
     row = np.empty(N)
+    # Coordinates as three contiguous rows, so that the distance loop is SIMD code.
+    xs = np.empty(N)
+    ys = np.empty(N)
+    zs = np.empty(N)
+    for j in range(N):
+        xs[j] = x[j, 0]
+        ys[j] = x[j, 1]
+        zs[j] = x[j, 2]
     for i in range(N):
         if not rows[i]:
             continue
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
+        xi = xs[i]
+        yi = ys[i]
+        zi = zs[i]
         for j in range(N):
-            dx = x[j, 0] - xi
-            dy = x[j, 1] - yi
-            dz = x[j, 2] - zi
+            dx = xs[j] - xi
+            dy = ys[j] - yi
+            dz = zs[j] - zi
             row[j] = dx * dx + dy * dy + dz * dz
         if R > 0.0:
             c = 0
