@@ -1,11 +1,12 @@
 """The episode viewer: one self-contained HTML page of a recording (`flock-opt view FILE.npz`).
 
 The page is built on plotly.js (a 3D scatter of the agents with their headings
-and a 2D timeline of gamma_t(n)). The plotly.js of the installed `plotly`
-package (`plotly.offline.get_plotlyjs()`, 4.8 MB) is inlined gzip-compressed
-and base64-encoded (about 2 MB) and unpacked by the browser's
-DecompressionStream, so the page needs no network and opens from file://.
-The recorded data are inlined the same way, as float32 arrays.
+and a 2D timeline of gamma_t(n)): the vendored gl3d partial bundle of plotly.js
+(flock_env/_vendor/, 1.75 MB; or, where an installation lacks it, the full
+bundle of the `plotly` package) is inlined gzip-compressed and base64-encoded
+(about 0.7 MB) and unpacked by the browser's DecompressionStream, so the page
+needs no network and opens from file://. The recorded data are inlined the
+same way, as float32 arrays.
 
 What the page shows (see `flock_env/_viewer_page.py` for the script):
     * the agents of one flock in 3D, relative to its centre of mass (the camera
@@ -37,6 +38,8 @@ import html
 import json
 import math
 import os
+import re
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -55,19 +58,34 @@ MAX_AGENTS = 1000
 """Default largest number of agents drawn per flock (see the module docstring)."""
 
 
-@functools.lru_cache(maxsize=1)
-def _plotly_js_packed() -> tuple[str, str]:
-    """(base64 of gzip of plotly.min.js, plotly.js version)."""
-    try:
-        import plotly
+#: The vendored plotly.js partial bundle (see flock_env/_vendor/README.md).
+VENDORED_PLOTLY = "_vendor/plotly-gl3d.min.js"
+
+
+def _plotly_js() -> bytes:
+    """plotly.js: the vendored gl3d bundle, else the `plotly` package's full bundle."""
+    vendored = resources.files("flock_env").joinpath(VENDORED_PLOTLY)
+    if vendored.is_file():
+        return vendored.read_bytes()
+    try:  # an installation without the package data: the plotly package's bundle
         from plotly.offline import get_plotlyjs
     except ImportError as err:
         raise ImportError(
-            "the viewer needs plotly: pip install plotly (or pip install 'flock-opt[dev]')"
+            f"the viewer needs plotly.js: flock_env/{VENDORED_PLOTLY} is missing from this "
+            "installation (reinstall flock-opt from its source tree) and the plotly package "
+            "is not installed (pip install plotly)"
         ) from err
-    js = get_plotlyjs().encode("utf-8")
+    return get_plotlyjs().encode("utf-8")
+
+
+@functools.lru_cache(maxsize=1)
+def _plotly_js_packed() -> tuple[str, str]:
+    """(base64 of gzip of plotly.js, its version from the file's banner)."""
+    js = _plotly_js()
+    found = re.search(rb"plotly\.js[^\n]*? v(\d+\.\d+\.\d+)", js[:400])
+    version = found.group(1).decode() if found else "unknown version"
     packed = base64.b64encode(gzip.compress(js, compresslevel=9, mtime=0)).decode("ascii")
-    return packed, str(plotly.__version__)
+    return packed, version
 
 
 def _drawn_agents(rec: Recording, max_agents: int) -> npt.NDArray[np.int64]:

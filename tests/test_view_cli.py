@@ -10,8 +10,6 @@ import pytest
 from flock_env.record import load
 from optimizers.cli import main
 
-pytest.importorskip("plotly", reason="the viewer inlines plotly.js (pip install 'flock-opt[dev]')")
-
 SMALL = ["--env-kwarg", "n_agents=30", "--env-kwarg", "n_samples=10"]
 
 

@@ -14,8 +14,6 @@ from flock_env.params import MetricParams
 from flock_env.record import Event, Recording, record_episode
 from flock_env.viewer import page_html, write_page
 
-pytest.importorskip("plotly", reason="the viewer inlines plotly.js (pip install 'flock-opt[dev]')")
-
 
 def _meta_and_data(page: str) -> tuple[dict, np.ndarray]:
     meta = json.loads(re.search(r'<script id="meta" type="application/json">(.*?)</script>',
@@ -88,3 +86,20 @@ def test_bad_arguments_are_named() -> None:
         page_html(rec, max_agents=0)
     with pytest.raises(ValueError, match="out is required"):
         write_page(rec)
+
+
+def test_plotly_js_is_the_vendored_bundle_with_a_clear_error_without_any(monkeypatch) -> None:
+    import sys
+
+    from flock_env import viewer
+
+    viewer._plotly_js_packed.cache_clear()
+    packed, version = viewer._plotly_js_packed()
+    js = gzip.decompress(base64.b64decode(packed))
+    assert js.startswith(b"/**\n* plotly.js (gl3d - minified) v") and version.count(".") == 2
+    monkeypatch.setattr(viewer, "VENDORED_PLOTLY", "_vendor/missing.js")
+    monkeypatch.setitem(sys.modules, "plotly.offline", None)  # and no plotly package
+    viewer._plotly_js_packed.cache_clear()
+    with pytest.raises(ImportError, match="missing from this installation"):
+        page_html(_synthetic(10, 2, ()))
+    viewer._plotly_js_packed.cache_clear()

@@ -20,7 +20,6 @@ REASON = why_no_browser()
 if REASON is not None and os.environ.get("CI") == "true":
     pytest.fail(f"CI must run the browser test, but: {REASON}", pytrace=False)
 pytestmark = pytest.mark.skipif(REASON is not None, reason=str(REASON))
-pytest.importorskip("plotly", reason="the viewer inlines plotly.js (pip install 'flock-opt[dev]')")
 
 
 @pytest.fixture(scope="module")
