@@ -24,11 +24,11 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   h1 { font-size: 18px; margin: 0 0 4px 0; }
   #headline { font-size: 13px; line-height: 1.5; }
   #headline b { font-weight: 600; }
-  #controls { display: flex; align-items: center; gap: 12px; padding: 8px 16px;
-              flex-wrap: wrap; font-size: 13px; border-bottom: 1px solid #e3e6ec; }
+  #controls { padding: 6px 16px; font-size: 13px; border-bottom: 1px solid #e3e6ec; }
+  #controls .row { display: flex; align-items: center; gap: 14px; padding: 3px 0; flex-wrap: wrap; }
   #slider { flex: 1 1 300px; min-width: 200px; }
   #play { width: 84px; font-size: 13px; padding: 3px 6px; }
-  #time { font-variant-numeric: tabular-nums; min-width: 190px; }
+  #time { font-variant-numeric: tabular-nums; min-width: 330px; }
   #main { display: flex; gap: 8px; padding: 8px 16px; }
   #view3d { flex: 3 1 0; height: 600px; min-width: 420px; background: #fff;
            border: 1px solid #e3e6ec; }
@@ -50,14 +50,18 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   <div id="headline">loading ...</div>
 </header>
 <div id="controls">
-  <button id="play" type="button" title="play / pause (space)">&#9654; play</button>
-  <input id="slider" type="range" min="0" max="0" step="1" value="0"
-         title="time (left/right arrow keys step)">
-  <span id="time">t = 0.00 s</span>
-  <label>flock <select id="flock"></select></label>
-  <label>colour <select id="colour"></select></label>
-  <label title="fit the box to the flock at this time instead of the whole episode"><input id="zoom" type="checkbox"> zoom</label>
-  <label>&gamma;<sub>t</sub>(n), n = <select id="rank"></select></label>
+  <div class="row">
+    <button id="play" type="button" title="play / pause (space)">&#9654; play</button>
+    <input id="slider" type="range" min="0" max="0" step="1" value="0"
+           title="time (left/right arrow keys step)">
+    <span id="time">t = 0.00 s</span>
+  </div>
+  <div class="row">
+    <label>flock <select id="flock"></select></label>
+    <label>colour <select id="colour"></select></label>
+    <label title="fit the box to the flock at this time instead of the whole episode"><input id="zoom" type="checkbox"> zoom</label>
+    <label>&gamma;<sub>t</sub>(n) on the timeline: n = <select id="rank"></select></label>
+  </div>
 </div>
 <div id="error"></div>
 <div id="main">
@@ -165,8 +169,9 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     let extra = "";
     const hl = (META.info && META.info.headline) || null;
     if (hl) {
-      extra = "<br>" + Object.entries(hl).map(([k, v]) =>
-        `${k}: <b>${typeof v === "number" ? fmt(v, 4) : v}</b>`).join(" &middot; ");
+      extra = "<br>the whole run: " + Object.entries(hl).map(([k, v]) =>
+        `${k} <b>${typeof v === "number" && !Number.isInteger(v) ? fmt(v, 4) : v}</b>`)
+        .join(" &middot; ");
     }
     $("headline").innerHTML =
       `<b>${env}</b> &middot; ${META.n_agents} agents &middot; ${J} &middot; seed <b>${seed}</b>` +
@@ -242,8 +247,8 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
       { type: "scatter3d", mode: "markers", name: "in a collision / break-up",
         x: hot.map((j) => x[j]), y: hot.map((j) => y[j]), z: hot.map((j) => z[j]),
         text: hot.map((j) => `agent ${DRAWN[j]}`), hoverinfo: "text",
-        marker: { size: size + 5, color: "rgba(0,0,0,0)", line: { color: "#d50000", width: 3 },
-                  symbol: "circle-open" } },
+        marker: { size: size + 8, color: "#d50000", symbol: "circle-open",
+                  line: { color: "#d50000", width: 2 } } },
       { type: "scatter3d", mode: "lines+markers", name: "flock heading V\u0302",
         x: [0, A * vh[0]], y: [0, A * vh[1]], z: [0, A * vh[2]], hoverinfo: "name",
         line: { color: "#e53935", width: 7 }, marker: { size: [0, 6], color: "#e53935",
@@ -339,9 +344,16 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   const SCENE = $("view3d"), TL = $("timeline");
   function drawScene() { return Plotly.react(SCENE, sceneTraces(), sceneLayout(), CONFIG); }
   function drawTimeline() { return Plotly.react(TL, timelineTraces(), timelineLayout(), CONFIG); }
-  function label() {
-    $("time").textContent = `t = ${TIMES[state.frame].toFixed(2)} s \u00b7 frame ` +
+  function label() {  // the time, and gamma of the last sample at or before it
+    let text = `t = ${TIMES[state.frame].toFixed(2)} s \u00b7 frame ` +
       `${FRAMES[state.frame]} of ${FRAMES[NF - 1]}`;
+    const t = Math.floor(FRAMES[state.frame] / META.sample_every) - 1;
+    if (t >= 0) {
+      const g = META.flocks[state.flock].gamma;
+      text += ` \u00b7 \u03b3\u209c(1) = ${fmt(g[0][t])}`;
+      if (state.n !== 1) text += `, \u03b3\u209c(${state.n}) = ${fmt(g[state.n - 1][t])}`;
+    }
+    $("time").textContent = text;
   }
   async function setFrame(i) {
     state.frame = Math.max(0, Math.min(NF - 1, Math.round(i)));
@@ -354,7 +366,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   async function setFlock(b) {
     state.flock = Number(b); $("flock").value = String(b);
     HW = META.flocks[state.flock].half_width;
-    header(); eventsList();
+    header(); eventsList(); label();
     await Promise.all([drawScene(), drawTimeline()]);
     window.flockViewer.flock = state.flock;
   }
@@ -379,7 +391,9 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   $("flock").addEventListener("change", (e) => setFlock(e.target.value));
   $("colour").addEventListener("change", (e) => setColour(e.target.value));
   $("zoom").addEventListener("change", (e) => { state.zoom = e.target.checked; drawScene(); });
-  $("rank").addEventListener("change", (e) => { state.n = Number(e.target.value); header(); drawTimeline(); });
+  $("rank").addEventListener("change", (e) => {
+    state.n = Number(e.target.value); header(); label(); drawTimeline();
+  });
   document.addEventListener("keydown", (e) => {
     if (e.target.tagName === "SELECT") return;
     if (e.key === "ArrowRight") { setFrame(state.frame + 1); e.preventDefault(); }

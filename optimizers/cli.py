@@ -363,7 +363,8 @@ def _optimize(args: argparse.Namespace, rundir: Any) -> int:
         _view().record_trials(
             rundir.path, params=objective.params, weights=x, seeds=hs, count=args.record,
             env_id=config["env_id"], n_max=objective.n_max, border=objective.border,
-            headline={"held-out gamma(1)": held.gamma, "FC": held.fc},
+            headline={"held-out trials": held.trials, "gamma(1) =": held.gamma,
+                      "FC =": held.fc},
             command="flock-opt " + " ".join(getattr(args, "argv", [])),
         )  # fmt: skip
     try:
@@ -509,8 +510,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         _view().record_trials(
             out, params=objective.params, weights=J, seeds=seeds, count=args.record,
             env_id=args.env, n_max=args.nmax, border=objective.border,
-            headline={f"gamma(1), {stats.trials} trial(s)": float(stats.gamma[0]),
-                      "FC": stats.fc, "breaking-up rate": stats.breakup_rate},
+            headline={"trials": stats.trials, "gamma(1) =": float(stats.gamma[0]),
+                      "FC =": stats.fc, "breaking-up rate =": stats.breakup_rate},
             command="flock-opt " + " ".join(getattr(args, "argv", [])),
         )  # fmt: skip
     if args.json:

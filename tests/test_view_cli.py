@@ -25,7 +25,7 @@ def test_evaluate_record_is_the_evaluated_trials_and_view_writes_the_page(tmp_pa
     # The recorded trials are the evaluated ones: their gamma(n) are evaluate's.
     per_trial = np.nanmean(rec.gamma, axis=0)  # (2, n_max), each trial's mean of valid samples
     np.testing.assert_allclose(per_trial.mean(axis=0), result["gamma"], rtol=0, atol=1e-12)
-    assert rec.info["headline"]["gamma(1), 2 trial(s)"] == pytest.approx(result["gamma"][0])
+    assert rec.info["headline"]["gamma(1) ="] == pytest.approx(result["gamma"][0])
     capsys.readouterr()
     assert main(["view", str(out / "episode.npz")]) == 0
     page = out / "episode.html"
