@@ -23,18 +23,15 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=str(REASON))
 
 
 @pytest.fixture(scope="module")
-def browser():
-    with chromium() as context:
-        yield context
-
-
-@pytest.fixture(scope="module")
-def colliding(tmp_path_factory):
-    """A 60-agent metric flock that collides (strong cohesion, weak separation), 2 s."""
+def viewer(tmp_path_factory):
+    """(recording, page, console errors) of a 60-agent metric flock that collides, 2 s,
+    opened once in headless Chromium for the tests of this module."""
     p = MetricParams(n_agents=60, n_samples=20)
     rec = record_episode(p, (1.0, 0.1, 0.05), [5], n_max=5, env_id="Flock-Metric-v0")
     path = write_page(rec, tmp_path_factory.mktemp("viewer") / "colliding.html")
-    return rec, path
+    with chromium() as context:
+        page, errors, _ = open_viewer(context, path)
+        yield rec, page, errors
 
 
 def _recorded(rec, i):
@@ -42,9 +39,8 @@ def _recorded(rec, i):
     return X - X.mean(axis=0)
 
 
-def test_slider_moves_the_agents_to_the_recorded_positions(browser, colliding) -> None:
-    rec, path = colliding
-    page, errors, _ = open_viewer(browser, path)
+def test_slider_moves_the_agents_to_the_recorded_positions(viewer) -> None:
+    rec, page, errors = viewer
     drawn = {}
     for i in (3, 15):
         move_slider(page, i)
@@ -54,14 +50,12 @@ def test_slider_moves_the_agents_to_the_recorded_positions(browser, colliding) -
         assert page.inner_text("#time").startswith(f"t = {rec.times[i]:.2f} s")
     assert np.abs(drawn[3] - drawn[15]).max() > 0.1  # the agents moved
     assert errors == []
-    page.close()
 
 
-def test_page_has_no_errors_and_the_screenshot_is_not_blank(browser, colliding, tmp_path) -> None:
+def test_page_has_no_errors_and_the_screenshot_is_not_blank(viewer, tmp_path) -> None:
     from PIL import Image
 
-    rec, path = colliding
-    page, errors, _ = open_viewer(browser, path)
+    rec, page, errors = viewer
     first = next(e for e in rec.events)
     i = int(np.searchsorted(rec.frame, first.frame))  # first recorded frame at or after it
     move_slider(page, i)
@@ -78,12 +72,16 @@ def test_page_has_no_errors_and_the_screenshot_is_not_blank(browser, colliding, 
     page.select_option("#rank", "3")
     shot = tmp_path / "viewer.png"
     page.screenshot(path=str(shot))
-    scene = tmp_path / "scene.png"
-    page.locator("#view3d").screenshot(path=str(scene))
     assert errors == []
-    for png in (shot, scene):
-        img = np.asarray(Image.open(png).convert("RGB")).reshape(-1, 3)
-        colours, counts = np.unique(img, axis=0, return_counts=True)
-        assert len(colours) > 50, f"{png.name} has only {len(colours)} colours"
-        assert counts.max() / counts.sum() < 0.95, f"{png.name} is one colour"
-    page.close()
+    box = page.locator("#view3d").bounding_box()
+    image = Image.open(shot).convert("RGB")
+    scene = image.crop((box["x"], box["y"], box["x"] + box["width"], box["y"] + box["height"]))
+    for name, img in (("page", image), ("3D view", scene)):
+        pixels = np.asarray(img).reshape(-1, 3)
+        colours, counts = np.unique(pixels, axis=0, return_counts=True)
+        assert len(colours) > 50, f"the {name} has only {len(colours)} colours"
+        assert counts.max() / counts.sum() < 0.95, f"the {name} is one colour"
+    # The drawn agents and arrows are coloured; grid, text and background are grey.
+    rgb = np.asarray(scene).reshape(-1, 3).astype(int)
+    coloured = (rgb.max(axis=1) - rgb.min(axis=1)) > 60
+    assert coloured.mean() > 0.002, f"only {coloured.sum()} coloured pixels in the 3D view"
