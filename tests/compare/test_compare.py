@@ -191,3 +191,26 @@ def test_ray_address_is_checked_before_any_run(tmp_path: Path, capsys) -> None:
     assert cmp.main([*argv[:-1], "127.0.0.1:1", "--backend", "ray"]) == 2
     assert "cannot reach a Ray cluster" in capsys.readouterr().err
     assert not (tmp_path / "x" / "runs").exists()
+
+
+@pytest.mark.parametrize("budget", [16, 48])
+def test_every_optimizer_spends_95_to_100_percent_and_compare_reports_it(
+    tmp_path: Path, budget: int
+) -> None:
+    argv = ["--optimizers", "ga,cmaes,sa,random", "--out", str(tmp_path), "--seeds", "1",
+            "--budget-episodes", str(budget), "--trials", "2", "--heldout-trials", "3",
+            "--quiet", *TINY]  # fmt: skip
+    assert cmp.main(argv) == 0
+    per_run = _read_csv(tmp_path / "per_run.csv")
+    assert sorted(r["optimizer"] for r in per_run) == ["cmaes", "ga", "random", "sa"]
+    for r in per_run:
+        assert 0.95 * budget <= int(r["episodes"]) <= budget, r
+        assert r["heldout_episodes"] == "3"
+        result = json.loads(
+            (tmp_path / "runs" / r["optimizer"] / "seed0" / "result.json").read_text()
+        )
+        assert result["episodes"] == int(r["episodes"])
+        rows = _read_csv(tmp_path / "runs" / r["optimizer"] / "seed0" / "history.csv")
+        assert sum(int(h["trials"]) for h in rows if h["stage"] == "search") == int(r["episodes"])
+    md = (tmp_path / "summary.md").read_text()
+    assert "episodes spent [min, max]" in md and "Columns." in md
