@@ -2,16 +2,19 @@
 
 pycma minimises, so each candidate is told the loss
 
-    loss_i = -fitness_i                                  if i is feasible,
-    loss_i = W + 1 + v_i + 0.5 * expit(-fitness_i)        otherwise,
+    loss_i = -fitness_i              if i is feasible,
+    loss_i = W + 1 + v_i             otherwise,
 
 where W = max(loss of the feasible candidates of the batch) (0 if none) and
-v_i is the number of violated trials (collided or broke up). This penalty
-preserves ranks: every infeasible candidate ranks below every feasible one,
-fewer violated trials rank higher, and among equal violations a higher
-fitness ranks higher (the expit term lies in (0, 0.5), so it never crosses a
-violation count). The loss is always finite: pycma would silently replace
-NaN by the median.
+v_i is the number of violated trials (collided or broke up). These are Deb's
+feasibility rules (Deb 2000): every infeasible candidate ranks below every
+feasible one, and among infeasible ones only the violation counts, fewer
+ranking higher; their fitness does not. (An earlier version broke ties
+between equal violations by fitness. On the flock that drove CMA-ES into the
+collision regime: with every trial colliding, a higher gamma came with less
+separation, J3 went to 0 and no feasible candidate was ever found. With
+equal losses pycma sees a flat batch and widens its step instead.) The loss
+is always finite: pycma would silently replace NaN by the median.
 
 pycma's update (for the record; pycma does it, see `cma.purecma`):
     x_i = m + sigma * B D z_i,  z_i ~ N(0, I)            sample (ask)
@@ -44,8 +47,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.special import expit
-
 from optimizers.base import (
     GENE_LOWER,
     GENE_UPPER,
@@ -70,7 +71,7 @@ class _Randn:
 
 
 def penalized_losses(results: list[EvalResult]) -> npt.NDArray[np.float64]:
-    """The rank-preserving losses told to pycma (module docstring).
+    """The losses told to pycma: Deb's feasibility rules (module docstring).
 
     Args:
         results: n EvalResults of one batch.
@@ -82,10 +83,7 @@ def penalized_losses(results: list[EvalResult]) -> npt.NDArray[np.float64]:
     worst = max(feas) if feas else 0.0
     out = np.empty(len(results))
     for i, r in enumerate(results):
-        if r.feasible:
-            out[i] = -r.fitness
-        else:
-            out[i] = worst + 1.0 + r.violations + 0.5 * float(expit(-r.fitness))
+        out[i] = -r.fitness if r.feasible else worst + 1.0 + r.violations
     return out
 
 
