@@ -30,6 +30,13 @@ here it is a picklable sampler around the optimiser's own Generator (option
 `randn`), so no global RNG is touched and the state pickles whole. Files and
 printing are off (verbose=-9, verb_log=0, verb_disp=0).
 
+Restarts: pycma stops by itself (flat fitness, e.g. a batch where every
+candidate collided in every trial, or tolfun / tolx after convergence). A run
+with a budget must spend it, so without `max_iterations` a stopped CMA-ES is
+restarted from a new uniform x0 with sigma0 (the sampler's stream goes on;
+`restarts` counts them) and never stops by itself; with `max_iterations`
+pycma's stop ends the run.
+
 Recommendation: the incumbent, the best feasible candidate evaluated
 (`Optimizer.recommend`), like every optimiser of the suite. The distribution
 mean (pycma's `result.xfavorite`, `opt.es.result.xfavorite`) is not used: it
@@ -47,6 +54,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
 from optimizers.base import (
     GENE_LOWER,
     GENE_UPPER,
@@ -97,8 +105,9 @@ class CMAES(Optimizer):
         sigma0: Initial step size as a fraction of the box width (0.25).
         popsize: lambda; None = pycma's default 4 + floor(3 ln d).
         x0: Initial mean (d,); None = a uniform draw in the box.
-        max_iterations: pycma's maxiter; None = pycma's default. When given,
-            the optimiser counts as terminating (budget=None allowed).
+        max_iterations: pycma's maxiter; None = restart whenever pycma stops,
+            until the budget is spent. When given, the optimiser counts as
+            terminating (budget=None allowed) and pycma's stop is final.
         options: Further pycma options (dict). Those set here (bounds, seed,
             randn, verbosity, popsize, CMA_stds, maxiter) cannot be overridden.
     """
@@ -156,6 +165,9 @@ class CMAES(Optimizer):
         if self.max_iterations is not None:
             opts["maxiter"] = self.max_iterations
         self.es = cma.CMAEvolutionStrategy(x0_arr.tolist(), self.sigma0, opts)
+        self._restart_opts = {k: v for k, v in opts.items() if k != "randn"}
+        self.restarts = 0  # restarts after pycma stopped (module docstring)
+        self._iterations_before = 0  # iterations of the earlier restarts
         self._asked: list[npt.NDArray[np.float64]] = []
         self._hyperparameters = {
             "sigma0": self.sigma0,
@@ -171,19 +183,36 @@ class CMAES(Optimizer):
         return self.max_iterations is not None
 
     def _ask(self) -> npt.NDArray[np.float64]:
+        if self.max_iterations is None and self.es.countiter > 0 and self.es.stop():
+            self._restart()
         self._asked = [np.asarray(x, dtype=np.float64) for x in self.es.ask()]
-        self.generation = int(self.es.countiter)
+        self.generation = self._iterations_before + int(self.es.countiter)
         return np.array(self._asked)
+
+    def _restart(self) -> None:
+        """A fresh CMA-ES from a new uniform x0, the same step size and options.
+
+        pycma's own stop (a flat batch, tolfun, tolx, ...) would end a run long
+        before its budget; restarting keeps spending the budget on the search,
+        as every optimiser of a comparison must. The sampler continues its stream.
+        """
+        import cma
+
+        self._iterations_before += int(self.es.countiter)
+        opts = {**self._restart_opts, "randn": self.es.opts["randn"]}
+        self.es = cma.CMAEvolutionStrategy(self._uniform(1)[0].tolist(), self.sigma0, opts)
+        self.restarts += 1
 
     def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
         # Tell pycma the very arrays it asked (the public ask may have clipped
         # rounding-level excursions; pycma maps its own solutions back exactly).
         self.es.tell(self._asked, penalized_losses(results).tolist())
         self._asked = []
-        self.generation = int(self.es.countiter)
+        self.generation = self._iterations_before + int(self.es.countiter)
 
     def _stop(self) -> dict[str, Any]:
-        if self.es.countiter == 0:
+        # Without max_iterations pycma's stop triggers a restart (`_ask`), not an end.
+        if self.es.countiter == 0 or self.max_iterations is None:
             return {}
         return {str(k): _plain(v) for k, v in dict(self.es.stop()).items()}
 
@@ -193,11 +222,15 @@ class CMAES(Optimizer):
         return {
             "es": base64.b64encode(pickle.dumps(self.es)).decode("ascii"),
             "asked": [x.tolist() for x in self._asked],
+            "restarts": self.restarts,
+            "iterations_before": self._iterations_before,
         }
 
     def _load_state_dict(self, state: dict[str, Any]) -> None:
         self.es = pickle.loads(base64.b64decode(state["es"]))  # only your own states
         self._asked = [np.asarray(x, dtype=np.float64) for x in state["asked"]]
+        self.restarts = int(state.get("restarts", 0))  # absent in older states
+        self._iterations_before = int(state.get("iterations_before", 0))
 
 
 def _plain(v: Any) -> Any:

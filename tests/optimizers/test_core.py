@@ -279,3 +279,18 @@ def test_sa_reevaluate_doubles_batch() -> None:
     sizes = []
     optimize(opt, obj, None, 0, callbacks=[lambda b: sizes.append(len(b.results))])
     assert sizes[0] == 4 and all(s == 8 for s in sizes[1:])
+
+
+def test_cmaes_restarts_instead_of_stopping_before_the_budget() -> None:
+    # Every candidate infeasible: flat losses make pycma stop at once; the run
+    # must still spend its budget (restarts from new x0), and the state round-trips.
+    obj = QuadraticObjective(limit=-1.0)
+    opt = make_optimizer("cmaes", 3, seed=0)
+    res = optimize(opt, obj, 392, seed=0, heldout_trials=0)
+    assert res.episodes == 392 and res.stop == {"budget": 392}  # 7 asks x 7 x 8 trials
+    assert opt.restarts >= 1
+    from optimizers.registry import optimizer_from_state_dict
+
+    twin = optimizer_from_state_dict(opt.state_dict())
+    assert twin.restarts == opt.restarts
+    np.testing.assert_array_equal(twin.ask(), opt.ask())
