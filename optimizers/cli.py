@@ -349,7 +349,8 @@ def _optimize(args: argparse.Namespace, rundir: Any) -> int:
 
     total = config["budget_episodes"] or _estimate_episodes(opt, config["trials"])
     is_policy = hasattr(opt, "run_policy")
-    progress = Progress(name, total, quiet=args.quiet, trials=1 if is_policy else config["trials"])
+    trials = 1 if is_policy else config["trials"]
+    progress = Progress(name, total, quiet=args.quiet, trials=trials, best=not is_policy)
     try:
         run = (
             _run_policy(opt, objective, config, rundir, progress, args)

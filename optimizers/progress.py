@@ -37,6 +37,8 @@ class Progress:
             LINES_PER_RUN lines per run (every 10 without a total).
         stream: Where to write (default sys.stderr).
         tty: Force the bar (True) or the plain lines (False); None asks the stream.
+        best: Report the best feasible fitness so far (False for RL training,
+            whose episodes are not constant-J evaluations).
     """
 
     def __init__(
@@ -49,8 +51,10 @@ class Progress:
         every: int | None = None,
         stream: TextIO | None = None,
         tty: bool | None = None,
+        best: bool = True,
     ) -> None:
         self.desc = desc
+        self.show_best = best
         self.total = total
         self.quiet = quiet
         self.stream = sys.stderr if stream is None else stream
@@ -120,9 +124,10 @@ class Progress:
         of = f"/{self.total}" if self.total else ""
         ev = "" if evaluations is None else f", {evaluations} evaluations"
         b = "none feasible yet" if best is None else f"best feasible {best:.4f}"
+        b = f", {b}" if self.show_best else ""
         elapsed = time.perf_counter() - self._t0
         print(
-            f"{self.desc}: {what}{episodes}{of} episodes{ev}, {elapsed:.0f} s, {b}",
+            f"{self.desc}: {what}{episodes}{of} episodes{ev}, {elapsed:.0f} s{b}",
             file=self.stream,
             flush=True,
         )
