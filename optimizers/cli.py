@@ -370,7 +370,10 @@ def _optimize(args: argparse.Namespace, rundir: Any) -> int:
         objective.close()
     result = _result_record(name, config, opt, run)
     rundir.write_result(result)
-    if args.record:  # an episode of the recommended J next to result.json (optimizers.view)
+    held_run = run["heldout"]
+    if args.record and held_run is not None:  # the recommended J next to result.json
+        x = np.asarray(run["x"])
+        hs, held = held_run.seeds, held_run
         _view().record_trials(
             rundir.path, params=objective.params, weights=x, seeds=hs, count=args.record,
             env_id=config["env_id"], n_max=objective.n_max, border=objective.border,

@@ -296,13 +296,18 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         """Draw the flock: an (H, W, 3) uint8 array ("rgb_array"), a window ("human"), or None.
 
         "html" returns the text of the viewer page (`flock_env.viewer`) of the
-        episode so far (RuntimeError before the first step).
+        episode so far (before the first step, a short page that says so).
         """
         if self.render_mode is None:
             return None
         if self.render_mode == "html":
             if self._episode is None or self._episode.steps == 0:
-                raise RuntimeError('render_mode="html" draws the steps so far: step the env first')
+                # Nothing flown yet (right after reset): a valid page that says so,
+                # so that render() never fails on a freshly reset env.
+                return (
+                    "<!DOCTYPE html><html><head><meta charset='utf-8'><title>flock-opt</title>"
+                    f"</head><body><p>{self._title()}: no step flown yet.</p></body></html>"
+                )
             from flock_env.viewer import page_html
 
             return page_html(self._episode.recording())

@@ -98,11 +98,12 @@ class _Progress:
     """tqdm on a terminal; otherwise a line on stderr at most every `every` seconds."""
 
     def __init__(self, total: int, quiet: bool, desc: str, every: float = 30.0) -> None:
-        # The CLI's bar helper (private there; see the report on issue 12).
-        from optimizers.cli import _progress_bar
-
         self.total, self.quiet, self.desc, self.every = total, quiet, desc, every
-        self.bar = _progress_bar(total, quiet, desc)
+        self.bar: Any = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="ep", desc=desc, file=sys.stderr, dynamic_ncols=True)
         self.t0 = time.perf_counter()
         self.last = -1e9
         self.start: int | None = None

@@ -69,8 +69,8 @@ def test_trigger_and_unfinished_episode_on_close(tmp_path) -> None:
 def test_render_html_returns_the_page_of_the_episode_so_far() -> None:
     env = gym.make("Flock-Metric-v0", n_agents=20, render_mode="html")
     env.reset(seed=2)
-    with pytest.raises(RuntimeError, match="step the env first"):
-        env.render()
+    first = env.render()  # gymnasium's checker renders right after reset
+    assert isinstance(first, str) and "no step flown yet" in first
     for _ in range(3):
         env.step(J)
     page = env.render()
