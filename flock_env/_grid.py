@@ -35,7 +35,7 @@ from numba import njit, prange
 GRID_MIN_N = 400
 
 #: Mean number of agents per cell the k-NN grid aims at, per 6 neighbours.
-_KNN_PER_CELL = 2.0
+_KNN_PER_CELL = 1.0
 #: At most this many cells per agent (bounds the memory of sparse or elongated flocks).
 _CELLS_PER_AGENT = 4
 

@@ -3,18 +3,28 @@
 `run` advances B flocks of N agents of either model by `n_frames` frames.
 Inside, the state is one array S (2, 6, B, N): two buffers (frame f
 reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
-vx, vy, vz (structure of arrays), so that the inner loop over the other agents j
-reads contiguous memory and compiles to SIMD code.
+vx, vy, vz (structure of arrays), so that the inner loops over agents read
+contiguous memory and compile to SIMD code.
 
-One function updates one agent (`_metric_agent`, `_topological_agent`); all
-helpers are inlined into the drivers (a call per agent with a dozen array
-arguments cost as much as the update itself), and the model test sits outside
-the agent loops. The three drivers only differ in how they loop:
-    "flocks": a prange over flocks, each thread running all frames of its flocks
-              (one parallel region per call; the default when B >= 2),
-    "agents": a prange over the agents of every frame (for one large flock),
+The physics is written once: `_metric_sums_run` + `_metric_update` (metric) and
+`_topological_agent` (topological) update one agent from its neighbours. How
+the neighbours are found depends on N only, never on the driver:
+    N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per agent.
+        Topological: T_i of all agents by one branch-free pass over j
+        (`_select_unrolled`, `_select_generic`).
+    N >= GRID_MIN_N: a grid of cells (`flock_env._grid`). Metric: cells of side
+        max(R, R0), the 27 around an agent searched as 9 contiguous runs of
+        agents sorted by cell. Topological: `_grid.knn_one`, exact k-NN.
+Both give the same neighbours (ties by the lower index); sums may be added in
+another order (results agree to about 1e-14).
+
+A frame of flock b is `_prepare` (speeds, centre of mass, the grid) then
+`_frame` on ranges of its agents. The three drivers only differ in how they loop:
+    "flocks": a prange over flocks, each thread running all frames of the flocks
+              it takes (one parallel region per call; the default when B >= 2),
+    "agents": a prange over chunks of agents of every frame (one large flock),
     "serial": plain loops (one thread, or one small flock).
-Every agent's new state depends only on the previous frame, so all three give
+All call the same compiled `_prepare` and `_frame`, so all three give
 bit-identical results, for any number of threads and any batch size.
 
 Interface arrays are float64 and C-contiguous:
@@ -30,14 +40,22 @@ Interface arrays are float64 and C-contiguous:
 from __future__ import annotations
 
 import math
+import os
 
 import numba
 import numpy as np
 from numba import njit, prange
 
+from flock_env import _grid
+
 # Sums may be reassociated (so that the loops over j vectorise) and multiply-adds
 # fused; no assumption about NaN or inf is made, so the inf sentinels are safe.
 _FAST = {"reassoc", "contract"}
+
+#: Option codes, the layout of the int64 array `opt` passed to the drivers.
+O_MODEL, O_NC, O_NEAREST, O_SPEED, O_SEP, O_GRID = 0, 1, 2, 3, 4, 5
+#: The layout of the float64 array `prm`: R (m), R0 (m), eta.
+P_R, P_R0, P_ETA = 0, 1, 2
 
 
 @njit(inline="always")
@@ -60,46 +78,21 @@ def _heading(
     return _unit(ux + eta * wx, uy + eta * wy, uz + eta * wz)
 
 
+@njit(inline="always")
+def _write(S: np.ndarray, src: int, b: int, i: int, s: float, ex: float, ey: float, ez: float):
+    """V_i(l+1) = s e (m per frame) and X_i(l+1) = X_i(l) + V_i(l+1) into S[1 - src]."""
+    dst = 1 - src
+    S[dst, 3, b, i] = s * ex
+    S[dst, 4, b, i] = s * ey
+    S[dst, 5, b, i] = s * ez
+    S[dst, 0, b, i] = S[src, 0, b, i] + s * ex
+    S[dst, 1, b, i] = S[src, 1, b, i] + s * ey
+    S[dst, 2, b, i] = S[src, 2, b, i] + s * ez
+
+
 # ----------------------------------------------------------------------------------
 # Per-flock statistics
 # ----------------------------------------------------------------------------------
-
-
-@njit(inline="always", fastmath=_FAST)
-def _distances_row(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> None:
-    """row[j] = |X_j - X_i|^2 in m^2 for every j of flock b (row[i] = 0)."""
-    x = S[src, 0, b]
-    y = S[src, 1, b]
-    z = S[src, 2, b]
-    xi = x[i]
-    yi = y[i]
-    zi = z[i]
-    for j in range(x.shape[0]):
-        dx = x[j] - xi
-        dy = y[j] - yi
-        dz = z[j] - zi
-        row[j] = dx * dx + dy * dy + dz * dz
-
-
-@njit(inline="always", fastmath=_FAST)
-def _nearest_other(row: np.ndarray, i: int) -> tuple[float, int]:
-    """(smallest row[j] over j != i, its index j; the lowest index on ties).
-
-    A branch-free minimum first (it vectorises), then a scan for its index.
-    """
-    keep = row[i]
-    row[i] = np.inf
-    best = np.inf
-    for j in range(row.shape[0]):
-        d = row[j]
-        best = d if d < best else best
-    j1 = -1
-    for j in range(row.shape[0]):
-        if row[j] == best:
-            j1 = j
-            break
-    row[i] = keep
-    return best, j1
 
 
 @njit(inline="always")
@@ -145,12 +138,18 @@ def _radius(S: np.ndarray, src: int, b: int) -> float:
     return math.sqrt(r2)
 
 
-@njit(inline="always")
-def _nearest(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> float:
-    """Distance in m from agent i of flock b to its nearest other agent."""
-    _distances_row(S, src, b, i, row)
-    best, _ = _nearest_other(row, i)
-    return math.sqrt(best)
+@njit(cache=True)
+def _min_pair2(S: np.ndarray, src: int, b: int) -> float:
+    """The minimum over pairs i != j of |X_j - X_i|^2 (m^2) of flock b, all pairs."""
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    best = np.inf
+    for i in range(x.shape[0]):
+        for j in range(i + 1, x.shape[0]):
+            d2 = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2 + (z[j] - z[i]) ** 2
+            best = min(best, d2)
+    return best
 
 
 # ----------------------------------------------------------------------------------
@@ -159,24 +158,31 @@ def _nearest(S: np.ndarray, src: int, b: int, i: int, row: np.ndarray) -> float:
 
 
 @njit(inline="always", fastmath=_FAST)
-def _metric_sums(
-    S: np.ndarray, src: int, sp: np.ndarray, b: int, i: int, R2: float, row: np.ndarray
-) -> tuple[float, float, float, float, float, float, float, float]:
-    """Sums over N_i = {j : r_ij < R}, i included, and the squared distances into row.
+def _metric_sums_run(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    vz: np.ndarray,
+    sp: np.ndarray,
+    j0: int,
+    j1: int,
+    xi: float,
+    yi: float,
+    zi: float,
+    me: int,
+    R2: float,
+    row: np.ndarray,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Sums over the j in j0..j1-1 with r_ij < R (N_i, i included), one vectorised pass.
 
-    Returns (count, sum dx, sum dy, sum dz, sum vx, sum vy, sum vz, sum |V_j|).
-    The selection is a 0/1 weight rather than a branch so that the loop vectorises.
+    x .. sp: (n,) positions (m), velocities (m per frame) and speeds of the agents
+    searched; me: agent i's own position in them (-1 if absent). Writes row[j] =
+    r_ij^2 (m^2). Returns (count, sum dx, sum dy, sum dz, sum vx, sum vy, sum vz,
+    sum |V_j|, min over j != me of r_ij^2). The selection is a 0/1 weight rather
+    than a branch so that the loop vectorises.
     """
-    x = S[src, 0, b]
-    y = S[src, 1, b]
-    z = S[src, 2, b]
-    vx = S[src, 3, b]
-    vy = S[src, 4, b]
-    vz = S[src, 5, b]
-    spb = sp[b]
-    xi = x[i]
-    yi = y[i]
-    zi = z[i]
     cnt = 0.0
     cx = 0.0
     cy = 0.0
@@ -185,7 +191,8 @@ def _metric_sums(
     ay = 0.0
     az = 0.0
     spd = 0.0
-    for j in range(x.shape[0]):
+    best = np.inf
+    for j in range(j0, j1):
         dx = x[j] - xi
         dy = y[j] - yi
         dz = z[j] - zi
@@ -199,69 +206,180 @@ def _metric_sums(
         ax += w * vx[j]
         ay += w * vy[j]
         az += w * vz[j]
-        spd += w * spb[j]
-    return cnt, cx, cy, cz, ax, ay, az, spd
+        spd += w * sp[j]
+        other = d2 if j != me else np.inf
+        best = other if other < best else best
+    return cnt, cx, cy, cz, ax, ay, az, spd, best
 
 
-@njit(inline="always", fastmath=_FAST)
-def _metric_agent(
+@njit(inline="always")
+def _metric_update(
     S: np.ndarray,
     src: int,
-    sp: np.ndarray,
     J: np.ndarray,
     b: int,
     i: int,
-    R: float,
-    R0: float,
+    sums: tuple[float, float, float, float, float, float, float, float, float],
+    sdx: float,
+    sdy: float,
+    sdz: float,
     eta: float,
-    row: np.ndarray,
-) -> float:
+) -> None:
     """Write agent i of flock b at the next frame into S[1 - src] (metric model).
 
-    Returns agent i's nearest-neighbour distance in m in the input state.
+    sums: `_metric_sums_run` over N_i; (sdx, sdy, sdz): X_j1 - X_i in m where the
+    nearest other j1 is closer than R0, else (0, 0, 0).
     """
-    dst = 1 - src
-    cnt, cx, cy, cz, ax, ay, az, spd = _metric_sums(S, src, sp, b, i, R * R, row)
-    best, j1 = _nearest_other(row, i)
-    dmin = math.sqrt(best)
-    xi = S[src, 0, b, i]
-    yi = S[src, 1, b, i]
-    zi = S[src, 2, b, i]
+    cnt, cx, cy, cz, ax, ay, az, spd, _ = sums
     # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric)
     ucx, ucy, ucz = _unit(cx / cnt, cy / cnt, cz / cnt)
     # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
     uax, uay, uaz = _unit(ax, ay, az)
     # v_S = -unit(X_j1 - X_i) if r_i,j1 < R0, else 0  (eq:VS_metric_mod)
-    usx = 0.0
-    usy = 0.0
-    usz = 0.0
-    if j1 >= 0 and dmin < R0:
-        sx, sy, sz = _unit(S[src, 0, b, j1] - xi, S[src, 1, b, j1] - yi, S[src, 2, b, j1] - zi)
-        usx = -sx
-        usy = -sy
-        usz = -sz
+    usx, usy, usz = _unit(sdx, sdy, sdz)
     j_c = J[b, i, 0]
     j_a = J[b, i, 1]
     j_s = J[b, i, 2]
     # b = J1 v_C + J2 v_A + J3 v_S;  e = unit(unit(b) + eta unit(V_i))
     ex, ey, ez = _heading(
-        j_c * ucx + j_a * uax + j_s * usx,
-        j_c * ucy + j_a * uay + j_s * usy,
-        j_c * ucz + j_a * uaz + j_s * usz,
+        j_c * ucx + j_a * uax - j_s * usx,
+        j_c * ucy + j_a * uay - j_s * usy,
+        j_c * ucz + j_a * uaz - j_s * usz,
         S[src, 3, b, i],
         S[src, 4, b, i],
         S[src, 5, b, i],
         eta,
     )
     # |V_i(l+1)| = mean_{N_i} |V_j(l)|;  X_i(l+1) = X_i(l) + V_i(l+1)
-    s = spd / cnt
-    S[dst, 3, b, i] = s * ex
-    S[dst, 4, b, i] = s * ey
-    S[dst, 5, b, i] = s * ez
-    S[dst, 0, b, i] = xi + s * ex
-    S[dst, 1, b, i] = yi + s * ey
-    S[dst, 2, b, i] = zi + s * ez
-    return dmin
+    _write(S, src, b, i, spd / cnt, ex, ey, ez)
+
+
+@njit(cache=True, fastmath=_FAST)
+def _frame_metric_pairs(
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    J: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    prm: np.ndarray,
+    nn: np.ndarray,
+    row: np.ndarray,
+) -> None:
+    """Metric agents lo..hi-1 of flock b, all pairs; nn[b, i] = squared nn distance."""
+    R = prm[P_R]
+    R0 = prm[P_R0]
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    N = x.shape[0]
+    for i in range(lo, hi):
+        xi = x[i]
+        yi = y[i]
+        zi = z[i]
+        sums = _metric_sums_run(
+            x, y, z, S[src, 3, b], S[src, 4, b], S[src, 5, b], sp[b], 0, N, xi, yi, zi, i,
+            R * R, row,
+        )  # fmt: skip
+        best = sums[8]
+        sdx = 0.0
+        sdy = 0.0
+        sdz = 0.0
+        if best < R0 * R0:
+            # j1: the first (lowest) index at the minimum distance
+            for j in range(N):
+                if row[j] == best and j != i:
+                    sdx = x[j] - xi
+                    sdy = y[j] - yi
+                    sdz = z[j] - zi
+                    break
+        _metric_update(S, src, J, b, i, sums, sdx, sdy, sdz, prm[P_ETA])
+        nn[b, i] = best
+
+
+@njit(cache=True)
+def _frame_metric_grid(
+    S: np.ndarray,
+    src: int,
+    J: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    prm: np.ndarray,
+    nn: np.ndarray,
+    row: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
+) -> None:
+    """Metric agents lo..hi-1 of flock b with the cell list of `_prepare`.
+
+    Q (7, N): x, y, z, vx, vy, vz, |V| of the agents sorted by cell (order); pos[i]:
+    agent i's place in that order. Cells have side >= max(R, R0), so the 27 cells
+    around agent i hold every j with r_ij < max(R, R0); the 3 cells of one x-row
+    are one contiguous run of Q. nn[b, i] = the squared distance to the nearest
+    other agent found in them (exact when it is below the cell side squared).
+    In strict IEEE order (the runs are short; reassociated sums would let the
+    optimiser change results from one calling context to another).
+    """
+    R = prm[P_R]
+    R0 = prm[P_R0]
+    for i in range(lo, hi):
+        xi = S[src, 0, b, i]
+        yi = S[src, 1, b, i]
+        zi = S[src, 2, b, i]
+        cx, cy, cz, nx, ny, nz = _grid.cell_coords(xi, yi, zi, geom)
+        x0 = max(cx - 1, 0)
+        x1 = min(cx + 1, nx - 1)
+        me = pos[i]
+        cnt = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        spd = 0.0
+        best = np.inf
+        for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
+            for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+                base = nx * (gy + ny * gz)
+                q0 = start[base + x0]
+                q1 = start[base + x1 + 1]
+                part = _metric_sums_run(
+                    Q[0], Q[1], Q[2], Q[3], Q[4], Q[5], Q[6], q0, q1, xi, yi, zi, me,
+                    R * R, row,
+                )  # fmt: skip
+                cnt += part[0]
+                sx += part[1]
+                sy += part[2]
+                sz += part[3]
+                ax += part[4]
+                ay += part[5]
+                az += part[6]
+                spd += part[7]
+                best = min(best, part[8])
+        sdx = 0.0
+        sdy = 0.0
+        sdz = 0.0
+        if best < R0 * R0:
+            # j1: the lowest original index at the minimum distance
+            j1 = -1
+            for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
+                for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+                    base = nx * (gy + ny * gz)
+                    for q in range(start[base + x0], start[base + x1 + 1]):
+                        if row[q] == best and q != me and (j1 < 0 or order[q] < j1):
+                            j1 = order[q]
+            sdx = S[src, 0, b, j1] - xi
+            sdy = S[src, 1, b, j1] - yi
+            sdz = S[src, 2, b, j1] - zi
+        sums = (cnt, sx, sy, sz, ax, ay, az, spd, best)
+        _metric_update(S, src, J, b, i, sums, sdx, sdy, sdz, prm[P_ETA])
+        nn[b, i] = best
 
 
 # ----------------------------------------------------------------------------------
@@ -436,7 +554,6 @@ def _topological_agent(
     speed_rule: SPEED_INSIDE_RN or SPEED_ALL_NC; separation: SEP_RAW, SEP_UNIT or
     SEP_INVERSE_DISTANCE (docs/MODEL.md, "Readings").
     """
-    dst = 1 - src
     xi = S[src, 0, b, i]
     yi = S[src, 1, b, i]
     zi = S[src, 2, b, i]
@@ -516,82 +633,7 @@ def _topological_agent(
         s = spd_all / n_c
     else:
         s = spd / n_in if n_in > 0 else sp[b, i]
-    S[dst, 3, b, i] = s * ex
-    S[dst, 4, b, i] = s * ey
-    S[dst, 5, b, i] = s * ez
-    S[dst, 0, b, i] = xi + s * ex
-    S[dst, 1, b, i] = yi + s * ey
-    S[dst, 2, b, i] = zi + s * ez
-
-
-# ----------------------------------------------------------------------------------
-# Drivers: n_frames frames, with the per-frame statistics
-# ----------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def _frame(
-    model: int,
-    S: np.ndarray,
-    src: int,
-    sp: np.ndarray,
-    com: np.ndarray,
-    J: np.ndarray,
-    r0: np.ndarray,
-    b: int,
-    lo: int,
-    hi: int,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
-    nn: np.ndarray,
-    rows: np.ndarray,
-    dists: np.ndarray,
-    t: int,
-    cbrt: np.ndarray,
-) -> None:
-    """Write agents lo..hi-1 of flock b at the next frame into S[1 - src].
-
-    nn[b, i] receives agent i's nearest-neighbour distance in m in the input state.
-    Every driver calls this one compiled function for every agent update, so that
-    all drivers run the same machine code and agree bit for bit. The model test is
-    outside the agent loops so that each loop holds one model. The scratch arrays
-    are passed whole with the thread's slot t (a slice taken inside a prange has
-    another array type, so it would compile another, not bit-identical, version).
-    """
-    if model == 0:
-        _frame_metric(S, src, sp, J, b, lo, hi, R, R0, eta, nn, rows, t)
-    else:
-        _frame_topological(
-            S, src, sp, com, J, r0, b, lo, hi, n_c, R0, nearest_separation, speed_rule,
-            separation, eta, nn, rows, dists, t, cbrt,
-        )  # fmt: skip
-
-
-@njit(cache=True, fastmath=_FAST)
-def _frame_metric(
-    S: np.ndarray,
-    src: int,
-    sp: np.ndarray,
-    J: np.ndarray,
-    b: int,
-    lo: int,
-    hi: int,
-    R: float,
-    R0: float,
-    eta: float,
-    nn: np.ndarray,
-    rows: np.ndarray,
-    t: int,
-) -> None:
-    """`_frame` of the metric model. Reassociated sums: the loops over j vectorise."""
-    row = rows[t, 0]
-    for i in range(lo, hi):
-        nn[b, i] = _metric_agent(S, src, sp, J, b, i, R, R0, eta, row)
+    _write(S, src, b, i, s, ex, ey, ez)
 
 
 @njit(cache=True)
@@ -605,72 +647,197 @@ def _frame_topological(
     b: int,
     lo: int,
     hi: int,
-    n_c: int,
-    R0: float,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
-    eta: float,
+    opt: np.ndarray,
+    prm: np.ndarray,
     nn: np.ndarray,
-    rows: np.ndarray,
-    dists: np.ndarray,
-    t: int,
+    cur: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
     cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
 ) -> None:
-    """`_frame` of the topological model, in strict IEEE order.
+    """Topological agents lo..hi-1 of flock b; nn[b, i] = squared nn distance.
 
-    Its sums over the n_c neighbours are short; reassociating them would let the
-    optimiser change results from one calling context to another.
+    In strict IEEE order: its sums over the n_c neighbours are short, and
+    reassociating them would let the optimiser change results from one calling
+    context to another. topd, topj (K, N) and cur (2, N) are scratch.
     """
-    topd = dists[t, 0]
-    topj = dists[t, 1]
     x = S[src, 0, b]
     y = S[src, 1, b]
     z = S[src, 2, b]
-    # T_i of agents lo..hi-1; the n_c of the paper gets the unrolled selection.
-    if n_c == UNROLLED_NC:
+    n_c = opt[O_NC]
+    # T_i of agents lo..hi-1: the grid from GRID_MIN_N agents, else all pairs
+    # (the n_c of the paper with the unrolled selection).
+    if opt[O_GRID]:
+        for i in range(lo, hi):
+            _grid.knn_one(i, x, y, z, geom, start, order, n_c, topd, topj, i - lo)
+    elif n_c == UNROLLED_NC:
         _select_unrolled(x, y, z, lo, hi, UNROLLED_NC, topd, topj)
     else:
-        _select_generic(x, y, z, lo, hi, n_c, topd, topj, rows[t])
+        _select_generic(x, y, z, lo, hi, n_c, topd, topj, cur)
+    nearest = opt[O_NEAREST] != 0
     for i in range(lo, hi):
         ii = i - lo
         _topological_agent(
-            S, src, sp, com, J, r0, b, i, n_c, R0, nearest_separation, speed_rule,
-            separation, eta, topd, topj, ii, cbrt,
+            S, src, sp, com, J, r0, b, i, n_c, prm[P_R0], nearest, opt[O_SPEED], opt[O_SEP],
+            prm[P_ETA], topd, topj, ii, cbrt,
         )  # fmt: skip
-        nn[b, i] = math.sqrt(topd[0, ii])
+        nn[b, i] = topd[0, ii]
+
+
+# ----------------------------------------------------------------------------------
+# One frame of one flock, and the drivers
+# ----------------------------------------------------------------------------------
 
 
 @njit(cache=True)
-def _stats(S: np.ndarray, src: int, b: int, sp: np.ndarray, com: np.ndarray) -> None:
-    """Speeds and centre of mass of flock b (`_flock_stats`), compiled once for all drivers."""
-    _flock_stats(S, src, b, sp, com)
-
-
-@njit(cache=True)
-def _final_nn(
-    S: np.ndarray, src: int, b: int, lo: int, hi: int, nn: np.ndarray, rows: np.ndarray, t: int
+def _prepare(
+    S: np.ndarray,
+    src: int,
+    b: int,
+    sp: np.ndarray,
+    com: np.ndarray,
+    opt: np.ndarray,
+    prm: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
 ) -> None:
-    """nn[b, i] = nearest-neighbour distance in m of agent i in S[src], i = lo..hi-1."""
-    row = rows[t, 0]
-    for i in range(lo, hi):
-        nn[b, i] = _nearest(S, src, b, i, row)
+    """Speeds and centre of mass of flock b in S[src]; with the grid, its cells.
+
+    Metric: cells of side max(R, R0) and the agents' state sorted by cell into
+    Q[b] (7, N) (x, y, z, vx, vy, vz, |V|), pos[b, i] = agent i's place there.
+    Topological: cells for a k-NN search of n_c neighbours.
+    """
+    _flock_stats(S, src, b, sp, com)
+    if opt[O_GRID] == 0:
+        return
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    if opt[O_MODEL] == 0:
+        h = max(prm[P_R], prm[P_R0])
+    else:
+        h = _grid.knn_cell_side(x, y, z, opt[O_NC])
+    _grid.build(x, y, z, h, geom[b], start[b], order[b])
+    if opt[O_MODEL] == 0:
+        for q in range(x.shape[0]):
+            j = order[b, q]
+            for c in range(6):
+                Q[b, c, q] = S[src, c, b, j]
+            Q[b, 6, q] = sp[b, j]
+            pos[b, j] = q
+
+
+@njit(cache=True)
+def _frame(
+    S: np.ndarray,
+    src: int,
+    sp: np.ndarray,
+    com: np.ndarray,
+    J: np.ndarray,
+    r0: np.ndarray,
+    b: int,
+    lo: int,
+    hi: int,
+    opt: np.ndarray,
+    prm: np.ndarray,
+    nn: np.ndarray,
+    rows: np.ndarray,
+    tops: np.ndarray,
+    t: int,
+    cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
+) -> None:
+    """Write agents lo..hi-1 of flock b at the next frame into S[1 - src].
+
+    nn[b, i] receives agent i's squared nearest-neighbour distance (m^2) in the
+    input state. Every driver calls this one compiled function for every agent
+    update, so that all drivers run the same machine code and agree bit for bit.
+    The scratch arrays are passed whole with the thread's slot t (a slice taken
+    inside a prange has another array type, so it would compile another version).
+    """
+    if opt[O_MODEL] == 0:
+        if opt[O_GRID]:
+            _frame_metric_grid(
+                S, src, J, b, lo, hi, prm, nn, rows[t, 0], geom[b], start[b], order[b], Q[b],
+                pos[b],
+            )  # fmt: skip
+        else:
+            _frame_metric_pairs(S, src, sp, J, b, lo, hi, prm, nn, rows[t, 0])
+    else:
+        _frame_topological(
+            S, src, sp, com, J, r0, b, lo, hi, opt, prm, nn, rows[t], tops[t, 0], tops[t, 1],
+            cbrt, geom[b], start[b], order[b],
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _finish(
+    S: np.ndarray,
+    src: int,
+    b: int,
+    f: int,
+    opt: np.ndarray,
+    geom: np.ndarray,
+    nn: np.ndarray,
+    min_nn: np.ndarray,
+    radius: np.ndarray,
+) -> None:
+    """After frame f of flock b: min_nn[b, f - 1] (of its input) and radius[b, f]."""
+    if f > 0:  # nn describes the input state, i.e. the state after frame f - 1
+        m = nn[b].min()
+        if opt[O_MODEL] == 0 and opt[O_GRID] and m >= geom[b, 3] ** 2:
+            m = _min_pair2(S, src, b)  # no pair within a cell side: search all
+        min_nn[b, f - 1] = math.sqrt(m)
+    radius[b, f] = _radius(S, 1 - src, b)
+
+
+@njit(cache=True)
+def _last_min_nn(
+    S: np.ndarray,
+    src: int,
+    b: int,
+    opt: np.ndarray,
+    tops: np.ndarray,
+    t: int,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+) -> float:
+    """The minimum over agents of the nearest-neighbour distance (m) of flock b in S[src]."""
+    if opt[O_GRID] == 0:
+        return math.sqrt(_min_pair2(S, src, b))
+    x = S[src, 0, b]
+    y = S[src, 1, b]
+    z = S[src, 2, b]
+    _grid.build(x, y, z, _grid.knn_cell_side(x, y, z, 1), geom[b], start[b], order[b])
+    topd = tops[t, 0]
+    topj = tops[t, 1]
+    best = np.inf
+    for i in range(x.shape[0]):
+        _grid.knn_one(i, x, y, z, geom[b], start[b], order[b], 1, topd, topj, 0)
+        best = min(best, topd[0, 0])
+    return math.sqrt(best)
 
 
 @njit(cache=True)
 def _advance_flock(
-    model: int,
     S: np.ndarray,
     J: np.ndarray,
     r0: np.ndarray,
+    opt: np.ndarray,
+    prm: np.ndarray,
     b: int,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
+    t: int,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
@@ -678,40 +845,36 @@ def _advance_flock(
     com: np.ndarray,
     nn: np.ndarray,
     rows: np.ndarray,
-    dists: np.ndarray,
-    t: int,
+    tops: np.ndarray,
     cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
 ) -> None:
     """Run all n_frames frames of flock b serially, with the scratch slot t."""
     N = S.shape[3]
     for f in range(n_frames):
         src = f % 2
-        _stats(S, src, b, sp, com)
+        _prepare(S, src, b, sp, com, opt, prm, geom, start, order, Q, pos)
         _frame(
-            model, S, src, sp, com, J, r0, b, 0, N, R, R0, eta, n_c, nearest_separation,
-            speed_rule, separation, nn, rows, dists, t, cbrt,
+            S, src, sp, com, J, r0, b, 0, N, opt, prm, nn, rows, tops, t, cbrt, geom, start,
+            order, Q, pos,
         )  # fmt: skip
-        if f > 0:  # nn describes the input state, i.e. the state after frame f - 1
-            min_nn[b, f - 1] = nn[b].min()
-        radius[b, f] = _radius(S, 1 - src, b)
+        _finish(S, src, b, f, opt, geom, nn, min_nn, radius)
     if n_frames > 0:
-        _final_nn(S, n_frames % 2, b, 0, N, nn, rows, t)
-        min_nn[b, n_frames - 1] = nn[b].min()
+        last = n_frames % 2
+        min_nn[b, n_frames - 1] = _last_min_nn(S, last, b, opt, tops, t, geom, start, order)
 
 
 @njit(parallel=True, cache=True)
 def _run_by_flock(
-    model: int,
     S: np.ndarray,
     J: np.ndarray,
     r0: np.ndarray,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
+    opt: np.ndarray,
+    prm: np.ndarray,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
@@ -719,31 +882,29 @@ def _run_by_flock(
     com: np.ndarray,
     nn: np.ndarray,
     rows: np.ndarray,
-    dists: np.ndarray,
+    tops: np.ndarray,
     cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
 ) -> None:
-    """Driver "flocks": each thread runs every frame of its share of the flocks."""
+    """Driver "flocks": each thread runs every frame of the flocks it takes."""
     for b in prange(S.shape[2]):
-        t = numba.get_thread_id()
         _advance_flock(
-            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
-            n_frames, min_nn, radius, sp, com, nn, rows, dists, t, cbrt,
+            S, J, r0, opt, prm, b, numba.get_thread_id(), n_frames, min_nn, radius, sp, com,
+            nn, rows, tops, cbrt, geom, start, order, Q, pos,
         )  # fmt: skip
 
 
 @njit(cache=True)
 def _run_serial(
-    model: int,
     S: np.ndarray,
     J: np.ndarray,
     r0: np.ndarray,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
+    opt: np.ndarray,
+    prm: np.ndarray,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
@@ -751,34 +912,33 @@ def _run_serial(
     com: np.ndarray,
     nn: np.ndarray,
     rows: np.ndarray,
-    dists: np.ndarray,
+    tops: np.ndarray,
     cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
         _advance_flock(
-            model, S, J, r0, b, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
-            n_frames, min_nn, radius, sp, com, nn, rows, dists, 0, cbrt,
+            S, J, r0, opt, prm, b, 0, n_frames, min_nn, radius, sp, com, nn, rows, tops, cbrt,
+            geom, start, order, Q, pos,
         )  # fmt: skip
 
 
 #: Agents per work item of the "agents" driver.
-AGENT_CHUNK = 32
+AGENT_CHUNK = 64
 
 
 @njit(parallel=True, cache=True)
 def _run_by_agent(
-    model: int,
     S: np.ndarray,
     J: np.ndarray,
     r0: np.ndarray,
-    R: float,
-    R0: float,
-    eta: float,
-    n_c: int,
-    nearest_separation: bool,
-    speed_rule: int,
-    separation: int,
+    opt: np.ndarray,
+    prm: np.ndarray,
     n_frames: int,
     min_nn: np.ndarray,
     radius: np.ndarray,
@@ -786,8 +946,13 @@ def _run_by_agent(
     com: np.ndarray,
     nn: np.ndarray,
     rows: np.ndarray,
-    dists: np.ndarray,
+    tops: np.ndarray,
     cbrt: np.ndarray,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    pos: np.ndarray,
 ) -> None:
     """Driver "agents": every frame is split over chunks of AGENT_CHUNK agents."""
     B = S.shape[2]
@@ -796,29 +961,21 @@ def _run_by_agent(
     for f in range(n_frames):
         src = f % 2
         for b in range(B):
-            _stats(S, src, b, sp, com)
+            _prepare(S, src, b, sp, com, opt, prm, geom, start, order, Q, pos)
         for k in prange(B * per):
             b = k // per
             lo = (k - b * per) * AGENT_CHUNK
             hi = min(lo + AGENT_CHUNK, N)
-            t = numba.get_thread_id()
             _frame(
-                model, S, src, sp, com, J, r0, b, lo, hi, R, R0, eta, n_c, nearest_separation,
-                speed_rule, separation, nn, rows, dists, t, cbrt,
+                S, src, sp, com, J, r0, b, lo, hi, opt, prm, nn, rows, tops,
+                numba.get_thread_id(), cbrt, geom, start, order, Q, pos,
             )  # fmt: skip
         for b in range(B):
-            if f > 0:
-                min_nn[b, f - 1] = nn[b].min()
-            radius[b, f] = _radius(S, 1 - src, b)
+            _finish(S, src, b, f, opt, geom, nn, min_nn, radius)
     if n_frames > 0:
         last = n_frames % 2
-        for k in prange(B * per):
-            b = k // per
-            lo = (k - b * per) * AGENT_CHUNK
-            hi = min(lo + AGENT_CHUNK, N)
-            _final_nn(S, last, b, lo, hi, nn, rows, numba.get_thread_id())
         for b in range(B):
-            min_nn[b, n_frames - 1] = nn[b].min()
+            min_nn[b, n_frames - 1] = _last_min_nn(S, last, b, opt, tops, 0, geom, start, order)
 
 
 # ----------------------------------------------------------------------------------
@@ -838,6 +995,26 @@ def _cube_roots(k: int) -> np.ndarray:
     for n in range(k):
         out[n] = (n + 1.0) ** (1.0 / 3.0)
     return out
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity mask), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def choose_threads(B: int, N: int) -> int:
+    """The number of threads "auto" uses.
+
+    numba's setting, at most the usable CPUs, and for the flocks driver at most
+    the number of flocks (an idle thread only waits).
+    """
+    threads = min(numba.get_num_threads(), usable_cpus())
+    if B >= 2:
+        threads = min(threads, B)
+    return max(1, threads)
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
@@ -864,38 +1041,69 @@ def run(
     driver: str = "auto",
     speed_rule: int = SPEED_INSIDE_RN,
     separation: int = SEP_RAW,
+    use_grid: int = -1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Advance model 0 (metric) or 1 (topological) by n_frames frames.
+
+    use_grid: 1 cell lists, 0 all pairs, -1 (default) cell lists from
+    `_grid.GRID_MIN_N` agents on.
 
     Returns (X, V, min_nn (B, n_frames), radius (B, n_frames)).
     """
     B, N, _ = X.shape
-    threads = numba.get_num_threads()
+    grid = use_grid == 1 or (use_grid < 0 and N >= _grid.GRID_MIN_N)
+    threads = choose_threads(B, N)
     if driver == "auto":
         driver = choose_driver(B, N, threads)
+    if driver not in DRIVERS:
+        raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
     S = np.empty((2, 6, B, N))
     S[0, :3] = np.moveaxis(X, 2, 0)
     S[0, 3:] = np.moveaxis(V, 2, 0)
     min_nn = np.empty((B, n_frames))
     radius = np.empty((B, n_frames))
-    # Scratch rows indexed by numba's thread id, which is below NUMBA_NUM_THREADS.
+    # Scratch indexed by numba's thread id, which is below NUMBA_NUM_THREADS.
     slots = int(numba.config.NUMBA_NUM_THREADS)
     k = max(n_c, 1)
+    opt = np.array([model, n_c, int(nearest_separation), speed_rule, separation, int(grid)])
+    prm = np.array([R, R0, eta], dtype=np.float64)
+    Bg, Ng = (B, N) if grid else (1, 1)
     args = (
-        model, S, J, r0, R, R0, eta, n_c, nearest_separation, speed_rule, separation,
-        n_frames, min_nn, radius,
+        S, J, r0, opt, prm, n_frames, min_nn, radius,
         np.empty((B, N)), np.empty((B, 3)), np.empty((B, N)), np.empty((slots, 2, N)),
-        np.empty((slots, 2, k, N)), _cube_roots(k),
+        np.empty((slots, 2, k, N)), _cube_roots(k), np.empty((Bg, 7)),
+        np.empty((Bg, _grid.max_cells(Ng) + 1), dtype=np.int64),
+        np.empty((Bg, Ng), dtype=np.int64), np.empty((Bg, 7, Ng)),
+        np.empty((Bg, Ng), dtype=np.int64),
     )  # fmt: skip
-    if driver == "flocks":
-        _run_by_flock(*args)
-    elif driver == "agents":
-        _run_by_agent(*args)
-    elif driver == "serial":
+    if driver == "serial":
         _run_serial(*args)
     else:
-        raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
+        _run_parallel(_run_by_flock if driver == "flocks" else _run_by_agent, args, threads)
     last = S[n_frames % 2]
     X_out = np.ascontiguousarray(np.moveaxis(last[:3], 0, 2))
     V_out = np.ascontiguousarray(np.moveaxis(last[3:], 0, 2))
     return X_out, V_out, min_nn, radius
+
+
+#: Work items a thread takes at a time in the parallel drivers (dynamic schedule).
+PARALLEL_CHUNK = 1
+
+
+def _run_parallel(fn: object, args: tuple, threads: int) -> None:
+    """Call a parallel driver with `threads` threads and a dynamic schedule.
+
+    A static split of the flocks over the threads waits for the slowest thread:
+    on a busy machine a descheduled thread holds up the whole call. With chunks
+    of PARALLEL_CHUNK work items taken as threads become free, the other threads
+    take over its share (docs/MODEL.md, "Kernels").
+    """
+    before_threads = numba.get_num_threads()
+    before_chunk = numba.get_parallel_chunksize()
+    numba.set_num_threads(max(1, min(threads, before_threads)))
+    numba.set_parallel_chunksize(PARALLEL_CHUNK)
+    try:
+        fn(*args)  # type: ignore[operator]
+    finally:
+        numba.set_parallel_chunksize(before_chunk)
+        numba.set_num_threads(before_threads)

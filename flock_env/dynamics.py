@@ -25,6 +25,9 @@ from flock_env.params import FlockParams, MetricParams, TopologicalParams
 
 Array = npt.NDArray[np.float64]
 
+#: Neighbour searches of `simulate` and the kernels' code for them.
+SEARCHES = {"auto": -1, "pairs": 0, "grid": 1}
+
 __all__ = [
     "FrameRun",
     "initial_state",
@@ -227,6 +230,7 @@ def simulate(
     r0: npt.ArrayLike | None = None,
     *,
     driver: str = "auto",
+    search: str = "auto",
 ) -> FrameRun:
     """Advance B flocks by `n_frames` synchronous frames in compiled code.
 
@@ -242,6 +246,10 @@ def simulate(
             or "auto" (serial for one thread or one flock of fewer than 400 agents,
             "flocks" for B >= 2, "agents" for one large flock). All give
             bit-identical results; see docs/PERFORMANCE.md.
+        search: How neighbours are found: "pairs" (all pairs), "grid" (cell lists
+            and grid k-NN, `flock_env._grid`), or "auto" (the grid from
+            `_grid.GRID_MIN_N` = 400 agents on). Both give the same neighbours; the
+            sums may be added in another order (agreement to about 1e-14).
 
     Returns:
         FrameRun(X, V, min_nn (B, n_frames), radius (B, n_frames)). The inputs are
@@ -253,6 +261,8 @@ def simulate(
         raise ValueError(f"n_frames must be an integer >= 0, got {n_frames!r}")
     if driver not in _kernels.DRIVERS:
         raise ValueError(f"driver must be one of {_kernels.DRIVERS}, got {driver!r}")
+    if search not in SEARCHES:
+        raise ValueError(f"search must be one of {tuple(SEARCHES)}, got {search!r}")
     if isinstance(params, MetricParams):
         model, Ja, r = 0, _check_weights(J, B, N, 3), np.zeros((B, N))
         n_c, R = 0, params.R
@@ -270,7 +280,7 @@ def simulate(
         separation = _kernels.SEPARATIONS[str(params.separation)]
     Xo, Vo, min_nn, radius = _kernels.run(
         model, Xa, Va, Ja, r, R, params.R0, params.eta, n_c, nearest, int(n_frames), driver,
-        speed_rule=speed_rule, separation=separation,
+        speed_rule=speed_rule, separation=separation, use_grid=SEARCHES[search],
     )  # fmt: skip
     return FrameRun(Xo, Vo, min_nn, radius)
 

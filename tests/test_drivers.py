@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -49,3 +51,69 @@ def test_unknown_driver_raises() -> None:
     X, V = initial_state(p, 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="driver"):
         simulate(X, V, np.ones((1, 3)), p, 1, driver="gpu")
+
+
+# ------------------------------------------------------- cell lists and grid k-NN
+
+
+def _grid_case(case: str, model: str) -> tuple[MetricParams | TopologicalParams, tuple, np.ndarray]:
+    """A state of one of the degenerate or random cases for the grid tests."""
+    N = {"two_agents": 2, "random": 450}.get(case, 120)
+    kw: dict[str, object] = {"n_c": 1} if (model != "metric" and N == 2) else {}
+    if model == "metric":
+        p: MetricParams | TopologicalParams = MetricParams(n_agents=N)
+    else:
+        p = TopologicalParams(n_agents=N, r0_std=0.4, separation="unit", **kw)
+    rng = np.random.default_rng(zlib.crc32(f"{case}-{model}".encode()))
+    state = list(initial_state(p, 2, rng))
+    X = state[0]
+    if case == "coincident":
+        X[0, 1] = X[0, 0]
+        X[1, 5:9] = X[1, 30]
+    elif case == "isolated":
+        X[:, 0] += np.array([300.0, -50.0, 20.0])
+    elif case == "two_agents":
+        X[:, 1] = X[:, 0] + np.array([0.3, 0.1, -0.2])
+    elif case == "sparse":
+        X *= 4.0  # many agents without a neighbour within R or a cell
+    J = rng.uniform(size=(2, N, p.n_weights))
+    return p, tuple(state), J
+
+
+GRID_CASES = ("random", "coincident", "isolated", "two_agents", "sparse")
+
+
+@pytest.mark.parametrize("model", ["metric", "topological"])
+@pytest.mark.parametrize("case", GRID_CASES)
+def test_grid_equals_all_pairs(model: str, case: str) -> None:
+    """The cell list (metric) and grid k-NN (topological) give the all-pairs results
+    to 1e-10 (the same neighbours; sums in another order), with every driver."""
+    p, state, J = _grid_case(case, model)
+    r0 = state[2] if len(state) == 3 else None
+    pairs = simulate(state[0], state[1], J, p, 12, r0, search="pairs")
+    for driver in ("serial", "flocks", "agents"):
+        grid = simulate(state[0], state[1], J, p, 12, r0, search="grid", driver=driver)
+        for a, b in zip(pairs, grid, strict=True):
+            assert np.isfinite(b).all()
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-10)
+
+
+def test_grid_drivers_agree_bit_for_bit() -> None:
+    for p in (MetricParams(n_agents=420), TopologicalParams(n_agents=420, r0_std=0.3)):
+        state = initial_state(p, 2, np.random.default_rng(9))
+        r0 = state[2] if len(state) == 3 else None
+        J = np.random.default_rng(3).uniform(size=(2, p.n_agents, p.n_weights))
+        runs = [
+            simulate(state[0], state[1], J, p, 8, r0, driver=d)
+            for d in ("serial", "flocks", "agents")
+        ]
+        for other in runs[1:]:
+            for a, b in zip(runs[0], other, strict=True):
+                np.testing.assert_array_equal(a, b)
+
+
+def test_unknown_search_raises() -> None:
+    p = MetricParams(n_agents=10)
+    X, V = initial_state(p, 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="search"):
+        simulate(X, V, np.ones((1, 3)), p, 1, search="tree")
