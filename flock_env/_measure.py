@@ -12,11 +12,13 @@ Interface arrays are float64 and C-contiguous:
     X, V  (B, N, 3)  positions in m, velocities in any unit
     orders (m,) int64 neighbour ranks n >= 1 of gamma_t(n), any order, repeats allowed
 
-Neighbour search: for each agent the squared distances to all others are
-computed row by row (no N x N matrix) and the k nearest kept in a sorted
-insertion buffer; ties are broken by the lower index (the order of a stable
-sort of (distance, index)). A rank that has no neighbour (fewer than k
-candidates) is marked by index -1 and distance inf.
+Neighbour search: below GRID_FROM_N agents, for each agent the squared
+distances to all others are computed row by row (no N x N matrix) and the k
+nearest kept in a sorted insertion buffer; from GRID_FROM_N agents on, the
+cell-list k-NN of `flock_env._grid` (exact, the same neighbours in the same
+order) and a cell-list count within R. Either way ties are broken by the lower
+index (the order of a stable sort of (distance, index)). A rank that has no
+neighbour (fewer than k candidates) is marked by index -1 and distance inf.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ import math
 import numba
 import numpy as np
 from numba import njit, prange
+
+from flock_env import _grid
 
 EIG_RTOL: float = 1e-10
 """Relative gap below which M's two smallest eigenvalues count as equal (see measures)."""
@@ -268,6 +272,90 @@ def _neighbours(
             _select(row, i, k, member, only_members, nb_d2[i], nb_i[i])
 
 
+GRID_FROM_N: int = 1000
+"""From this many agents on, the measurements search neighbours on `flock_env._grid`.
+
+Measured per 100-agent-density flock (rho = 0.13 m^-3), k = 10, under load
+~10: all pairs 0.19 / 1.9 / 6.9 / 30 / 90 ms at N = 100 / 400 / 1000 / 2000 /
+5000, the grid 0.83 / 3.5 / 9.0 / 26 / 49 ms; for k = 1 the crossing is
+about N = 1000 as well (2.9 ms both).
+"""
+
+
+@njit(cache=True)
+def _count_within(x: np.ndarray, R: float, count_R: np.ndarray) -> None:
+    """count_R[i] = the other agents closer than R (m) to agent i, on a grid of cells >= R."""
+    N = x.shape[0]
+    xs = np.ascontiguousarray(x[:, 0])
+    ys = np.ascontiguousarray(x[:, 1])
+    zs = np.ascontiguousarray(x[:, 2])
+    geom = np.empty(7)
+    start = np.empty(_grid.max_cells(N) + 1, dtype=np.int64)
+    order = np.empty(N, dtype=np.int64)
+    _grid.build(xs, ys, zs, R, geom, start, order)
+    for i in range(N):
+        cx, cy, cz, nx, ny, nz = _grid.cell_coords(xs[i], ys[i], zs[i], geom)
+        c = 0
+        for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
+            for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+                for gx in range(max(cx - 1, 0), min(cx + 1, nx - 1) + 1):
+                    cell = gx + nx * (gy + ny * gz)
+                    for q in range(start[cell], start[cell + 1]):
+                        j = order[q]
+                        dx = xs[j] - xs[i]
+                        dy = ys[j] - ys[i]
+                        dz = zs[j] - zs[i]
+                        c += math.sqrt(dx * dx + dy * dy + dz * dz) < R
+        count_R[i] = c - 1  # i itself (distance 0 < R) excluded
+
+
+@njit(cache=True)
+def _search(
+    x: np.ndarray,
+    rows: np.ndarray,
+    k: int,
+    member: np.ndarray,
+    only_members: bool,
+    R: float,
+    nb_d2: np.ndarray,
+    nb_i: np.ndarray,
+    count_R: np.ndarray,
+    use_grid: int,
+) -> None:
+    """`_neighbours`, or on the grid of `flock_env._grid` (use_grid 1; -1: from GRID_FROM_N).
+
+    The grid path fills every row (rows only saves work on the all-pairs path).
+    """
+    N = x.shape[0]
+    if use_grid == 0 or (use_grid < 0 and N < GRID_FROM_N):
+        _neighbours(x, rows, k, member, only_members, R, nb_d2, nb_i, count_R)
+        return
+    if R > 0.0:
+        _count_within(x, R, count_R)
+    if k <= 0:
+        return
+    if not only_members:
+        _grid.knn_flock(x, k, nb_d2, nb_i, 1)
+        return
+    # sphere_only: the members alone, as a compact flock (ascending indices, so
+    # ties still go to the lower original index).
+    members = np.flatnonzero(member)
+    M = members.shape[0]
+    kk = min(k, M - 1)
+    if kk < 1:
+        return
+    sub = np.empty((M, 3))
+    for q in range(M):
+        sub[q] = x[members[q]]
+    d2 = np.empty((M, kk))
+    ix = np.empty((M, kk), dtype=np.int64)
+    _grid.knn_flock(sub, kk, d2, ix, 1)
+    for q in range(M):
+        for n in range(kk):
+            nb_d2[members[q], n] = d2[q, n]
+            nb_i[members[q], n] = members[ix[q, n]]
+
+
 @njit(cache=True)
 def _direction_sum(
     x: np.ndarray, n: int, centres: np.ndarray, hull_d: np.ndarray, hanisch: bool,
@@ -332,6 +420,7 @@ def _flock(
     idx: np.ndarray,
     count_R: np.ndarray,
     stats: np.ndarray,
+    use_grid: int,
 ) -> None:
     """Measure one flock x, v (N, 3); see `snapshot` for the arguments and outputs."""
     N = x.shape[0]
@@ -360,7 +449,7 @@ def _flock(
         rows[i] = every or (n_orders > 0 and (border == 0 or border == 3 or member[i]))
     nb_d2 = np.full((N, max(k_full, 1)), np.inf)
     nb_i = np.full((N, max(k_full, 1)), -1, dtype=np.int64)
-    _neighbours(x, rows, k_full, member, False, R, nb_d2, nb_i, count_R)
+    _search(x, rows, k_full, member, False, R, nb_d2, nb_i, count_R, use_grid)
     for i in range(N):
         for n in range(min(n_keep, k_full)):
             dist[i, n] = math.sqrt(nb_d2[i, n])
@@ -378,7 +467,7 @@ def _flock(
         if border == 2 and k_gamma > 0:
             src_d2 = np.full((N, k_gamma), np.inf)
             src_i = np.full((N, k_gamma), -1, dtype=np.int64)
-            _neighbours(x, member, k_gamma, member, True, 0.0, src_d2, src_i, count_R)
+            _search(x, member, k_gamma, member, True, 0.0, src_d2, src_i, count_R, use_grid)
         centres = member if border != 0 else rows
         m = np.empty(6)
         for o in range(n_orders):
@@ -411,17 +500,17 @@ def _flock(
 
 
 @njit(cache=True)
-def _snapshot_serial(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s):  # type: ignore[no-untyped-def]
+def _snapshot_serial(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s, grid):  # type: ignore[no-untyped-def]
     for b in range(X.shape[0]):
         _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], w[b], d[b],
-               ix[b], c[b], s[b])  # fmt: skip
+               ix[b], c[b], s[b], grid)  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
-def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s):  # type: ignore[no-untyped-def]
+def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d, ix, c, s, grid):  # type: ignore[no-untyped-def]
     for b in prange(X.shape[0]):
         _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], w[b], d[b],
-               ix[b], c[b], s[b])  # fmt: skip
+               ix[b], c[b], s[b], grid)  # fmt: skip
 
 
 @njit(cache=True)
@@ -473,6 +562,7 @@ def snapshot(
     n_keep: int = 0,
     want_nn: bool = False,
     R: float = 0.0,
+    use_grid: int = -1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Measure B flocks in one compiled call. Inputs must be checked by the caller.
 
@@ -486,6 +576,8 @@ def snapshot(
         want_nn: Fill the statistics (polarisation, min and mean nearest-neighbour
             distance, radius, mean speed).
         R: If > 0, count per agent the other agents closer than R (m).
+        use_grid: Neighbour search on the cell grid (1), all pairs (0), or the
+            grid from GRID_FROM_N agents on (-1). The results are the same.
 
     Returns:
         gamma (B, m) (NaN where dropped), axes (B, m, 3) W of each rank (NaN where M
@@ -502,7 +594,8 @@ def snapshot(
     count_R = np.zeros((B, N), dtype=np.int64)
     stats = np.zeros((B, N_STATS))
     hull = np.zeros((B, N)) if hull_d is None else hull_d
-    args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats)
+    args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
+            use_grid)  # fmt: skip
     if _parallel(B):
         # Chunks of one flock handed out dynamically: a thread descheduled by
         # another process delays one flock, not a static half of the batch.

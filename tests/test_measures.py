@@ -625,12 +625,13 @@ def test_parallel_and_serial_batches_are_bit_identical():
     orders = np.arange(1, 9, dtype=np.int64)
     for border in (0, 1, 2):
         args = (x, v, orders, border, np.zeros(x.shape[:2]), 6, True, 3.27)
+        grid = -1
         outs = []
         for run in (_measure._snapshot_serial, _measure._snapshot_parallel):
             res = (np.empty((9, 8)), np.empty((9, 8, 3)), np.empty((9, 100, 6)),
                    np.empty((9, 100, 6), np.int64), np.zeros((9, 100), np.int64),
                    np.zeros((9, 5)))  # fmt: skip
-            run(*args, *res)
+            run(*args, *res, grid)
             outs.append(res)
         for a, b in zip(*outs, strict=True):
             np.testing.assert_array_equal(a, b)
@@ -684,3 +685,24 @@ def test_compiled_gamma_matches_the_reference_over_seeds(seed):
         got, want = m.gamma(x, v, orders, border), ref.gamma(x, v, orders, border)
         np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("border", ["none", "sphere", "sphere_only", "hanisch"])
+def test_grid_search_equals_all_pairs(border):
+    # From GRID_FROM_N agents on the measurements search on flock_env._grid; the
+    # results must be those of the all-pairs rows (same neighbours, same order).
+    from flock_env import _measure
+
+    rng = np.random.default_rng(21)
+    x = uniform_ellipsoid(rng, (3, 450), (12.0, 8.0, 6.0))
+    x[1, :5] = x[1, 5:10]  # coincident agents: ties at distance 0
+    x[2, 0] = [400.0, 0.0, 0.0]  # an isolated agent stretches the grid
+    v = rng.normal(size=x.shape) * 0.2 + E_X
+    orders = np.array([1, 2, 6, 10], dtype=np.int64)
+    code = _measure.BORDER_CODES[border]
+    hull = np.full(x.shape[:2], 3.0)  # any fixed hull distances
+    grid = _measure.snapshot(x, v, orders, code, hull, 6, True, 1.5, use_grid=1)
+    pairs = _measure.snapshot(x, v, orders, code, hull, 6, True, 1.5, use_grid=0)
+    for a, b in zip(grid, pairs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(grid[0]).sum() >= 6
