@@ -353,3 +353,46 @@ def test_large_flocks_step_without_n_by_n_matrices(env_id: str) -> None:
     tracemalloc.stop()
     assert obs.shape[0] == 5000 and env.observation_space.contains(obs) and np.isfinite(reward)
     assert peak < 20e6, f"peak numpy memory of a step {peak / 1e6:.0f} MB"
+
+
+@pytest.mark.parametrize(
+    "env_id", ["Flock-Metric-v0", "Flock-Metric-PerAgent-v0", "Flock-Topological-PerAgent-v0"]
+)
+def test_observation_equals_a_plain_numpy_recomputation(env_id: str) -> None:
+    # The features come from the step's one compiled measurement; recompute them
+    # here from the state with numpy and the reference gamma (tests/gamma_reference.py).
+    from tests import gamma_reference as ref
+
+    env = gym.make(env_id, n_agents=40)
+    base = env.unwrapped
+    p = base.params
+    env.reset(seed=4)
+    action = np.full(env.action_space.shape, 0.6, dtype=np.float32)
+    for _ in range(3):
+        obs, *_ = env.step(action)
+    X, V = base.positions, base.velocities
+    d = np.linalg.norm(X[:, None] - X[None], axis=-1)
+    others = d + np.diag(np.full(len(X), np.inf))
+    nn = np.sort(others, axis=-1)
+    speed = np.linalg.norm(V, axis=-1) * p.frame_rate / p.speed
+    if not base.settings.per_agent:
+        g = ref.gamma(X[None], V[None], list(range(1, 7)))[0]
+        polar = np.linalg.norm(ref.unit(V).mean(axis=0))
+        radius = np.linalg.norm(X - X.mean(axis=0), axis=-1).max()
+        want = np.concatenate([g, [polar, nn[:, 0].min() / p.body_length,
+                               nn[:, 0].mean() / p.body_length, radius / p.break_radius,
+                               speed.mean(), 3 / p.n_samples], action])  # fmt: skip
+        np.testing.assert_allclose(obs, want.astype(np.float32), rtol=1e-6, atol=1e-7)
+        return
+    np.testing.assert_allclose(obs[:, 3:9], nn[:, :6] / p.R0, rtol=1e-6)
+    if isinstance(p, MetricParams):
+        count = ((d < p.R).sum(axis=-1) - 1) / (p.n_agents - 1)
+    else:
+        inside = nn[:, : p.n_c] < np.abs(base.r0)[:, None] * np.arange(1, p.n_c + 1) ** (1 / 3)
+        count = inside.sum(axis=-1) / p.n_c
+    np.testing.assert_allclose(obs[:, 9], count, rtol=1e-6)
+    np.testing.assert_allclose(obs[:, 10], speed, rtol=1e-6)
+    j1 = np.argmin(others, axis=-1)
+    u = ref.unit(X[j1] - X)
+    h = ref.unit(V.mean(axis=0))
+    np.testing.assert_allclose(obs[:, 11], u @ h, atol=1e-6)  # heading component
