@@ -197,19 +197,22 @@ class _SB3Optimizer(Optimizer):
     def _train_steps(self, budget: int, T: int) -> int:
         """Training steps of a run: the budget minus the evaluation episodes, whole rollouts.
 
+        At least one rollout: a budget too small for one (a rollout fixed by
+        algo_kwargs n_steps, or fewer episodes than n_envs) overshoots by the
+        rest of that rollout, the only case where a run spends more than its budget.
+
         Raises:
-            ValueError: If that leaves no whole rollout.
+            ValueError: If the evaluation episodes alone use up the budget.
         """
         episodes = int(budget) - self.eval_episodes
-        R = self._rollout_steps(max(episodes, 0), T)
-        steps = max(episodes, 0) * T // R * R
-        if steps < 1:
+        if episodes < 1:
             raise ValueError(
-                f"{self.name}: a budget of {budget} episodes leaves no whole rollout of "
-                f"{R} steps after the {self.eval_episodes} evaluation episodes; raise "
-                "--budget-episodes or lower eval_episodes / n_envs"
+                f"{self.name}: a budget of {budget} episodes leaves nothing to train after "
+                f"the {self.eval_episodes} evaluation episodes; raise --budget-episodes "
+                "or lower eval_episodes"
             )
-        return steps
+        R = self._rollout_steps(episodes, T)
+        return max(R, episodes * T // R * R)
 
     def _make_model(self, env: Any, total_steps: int, steps_per_episode: int) -> Any:
         sb3 = _require_sb3()
