@@ -606,6 +606,7 @@ def _clean(value: Any) -> Any:
 
 
 def _git_commit() -> str | None:
+    """HEAD of the package's repository, "+dirty" if its code differs from it; None if unknown."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -615,9 +616,23 @@ def _git_commit() -> str | None:
             cwd=Path(__file__).resolve().parent,
             timeout=10,
         )
-        return out.stdout.strip() or None
+        head = out.stdout.strip() or None
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", "flock_env", "optimizers"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parents[2],
+            timeout=10,
+        ).stdout.strip()
+        return f"{head}+dirty" if head and dirty else head
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+#: The commit when this process first imported the module: a run records the
+#: code it started with, not a commit made while it ran.
+START_COMMIT: str | None = _git_commit()
 
 
 def write_json(settings: Settings, stem: str, payload: dict[str, Any], wall: float) -> Path:
@@ -637,7 +652,7 @@ def write_json(settings: Settings, stem: str, payload: dict[str, Any], wall: flo
         "command": settings.command,
         "settings": settings.to_dict(),
         "wall_seconds": wall,
-        "git_commit": _git_commit(),
+        "git_commit": START_COMMIT,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
