@@ -15,9 +15,9 @@ spent.
 The best GA recommendation (highest held-out gamma(1)) is then simulated on
 `settings.trials` fresh trials: gamma(n) for n = 1..n_max under every border,
 R^3(n), FC and breaking-up with Wilson intervals, and Gamma(r), g(r) of the
-final states, beside those of the paper's optimal metric flock on the same
-number of trials (J = (0.190, 0.895, 1), the metric model's SPEC reading or the
-metric env kwargs given).
+final states, beside those of the paper's optimal metric flock,
+J = (0.190, 0.895, 1) on `settings.side` trials (the metric model's SPEC reading
+or the metric env kwargs given).
 """
 
 from __future__ import annotations
@@ -129,7 +129,9 @@ def run(settings: common.Settings) -> dict[str, Any]:
             "structure": _structure(tr),
         }
         mparams = common.model_params("metric", settings)
-        mseeds = common.experiment_seeds(settings.seed, "topological-ga/metric", settings.trials)
+        # The metric optimum is a reference curve here (its own target is
+        # optimal-metric), so it gets the secondary trial count.
+        mseeds = common.experiment_seeds(settings.seed, "topological-ga/metric", settings.side)
         J = list(common.PAPER_OPTIMAL_METRIC_J)
         mtr = common.observe(mparams, J, mseeds, settings, desc="metric optimum")
         payload["metric_optimum"] = {
