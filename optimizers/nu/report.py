@@ -43,10 +43,13 @@ def headline(nu: dict[str, Any]) -> list[str]:
     kw = ", ".join(f"{k}={v}" for k, v in c["env_kwargs"].items()) or "-"
     lines = [
         f"`{m['command']}`: {c['env_id']} ({kw}), support {c['support']}, "
-        f"M = {a['M']}, T = {a['T']}, seed {c['seed']}; "
-        f"{m['episodes']} episodes in {m['wall_seconds_all_sessions']:.0f} s "
-        f"(load average {m['loadavg_session_start'][0]:.1f} at the start, "
-        f"{m['loadavg_session_end'][0]:.1f} at the end of the last session)",
+        f"M = {a['M']}, T = {a['T']}, seed {c['seed']}; {m['episodes']} episodes; "
+        + "; ".join(
+            f"a session simulated {x['episodes_simulated']} in {x['wall_seconds']:.0f} s "
+            f"(1-min load average {x['loadavg_start'][0]:.1f} at its start, "
+            f"{x['loadavg_end'][0]:.1f} at its end)"
+            for x in m.get("sessions", [])
+        ),
         "",
         f"- feasible: {f['count']}/{f['trials']} = {_pct(f['p'])} "
         f"(Wilson 95% [{_pct(f['ci_low'])}, {_pct(f['ci_high'])}])",

@@ -6,6 +6,7 @@ A run directory (optimizers.rundir.RunDir) holds:
                   breaking-up flags and seeds, appended and fsynced after every
                   block (`CachedObjective`: a kill loses at most the block in flight),
     samples.csv   per J: J, block, feasible, gamma(1) mean and SEM, FC, break-up rate,
+    sessions.jsonl  one line per session that simulated (episodes, wall time, load),
     nu.json       the `Analysis` (optimizers.nu.stats) with the config and timings,
     PNG figures   (optimizers.nu.plots).
 
@@ -24,6 +25,7 @@ run's, wall time aside.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import sys
 import time
@@ -43,6 +45,7 @@ from optimizers.rundir import CachedObjective, RunDir
 NAME = "nu"
 RESULT = "nu.json"
 SAMPLES = "samples.csv"
+SESSIONS = "sessions.jsonl"
 
 __all__ = ["NuConfig", "load_samples", "run_nu"]
 
@@ -153,6 +156,37 @@ def load_samples(rundir: RunDir, config: NuConfig) -> Samples:
         collided=np.array([r.result.collided for r in rows], dtype=bool),
         broke_up=np.array([r.result.broke_up for r in rows], dtype=bool),
     )
+
+
+def _log_session(
+    rundir: RunDir, episodes: int, t0: float, load0: tuple[float, ...], command: str
+) -> None:
+    """Append one simulating session to sessions.jsonl (fsynced)."""
+    rec = {
+        "episodes_simulated": int(episodes),
+        "wall_seconds": time.perf_counter() - t0,
+        "loadavg_start": list(load0),
+        "loadavg_end": list(os.getloadavg()),
+        "ended": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "command": command,
+    }
+    with open(rundir.path / SESSIONS, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(rec) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _read_sessions(rundir: RunDir) -> list[dict[str, Any]]:
+    path = rundir.path / SESSIONS
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:  # a torn last line
+            break
+    return out
 
 
 _FLOAT_COLUMNS = ("gamma", "gamma_sem", "fc", "breakup_rate")
@@ -266,6 +300,7 @@ def run_nu(
                 chunk_episodes=config.block * config.trials,
             )
             prog.start = cached.episodes  # the ETA counts this session's episodes only
+            t0 = time.perf_counter()
             try:
                 for k in range(config.n_blocks):
                     lo = k * config.block
@@ -275,8 +310,11 @@ def run_nu(
                         after_block(k)
             finally:
                 prog.close()
+                # Every session that simulated something, interrupted ones too, is
+                # logged with its wall time and load (the timings quoted in the docs).
+                if cached.evaluated:
+                    _log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
             wall = cached.wall_seconds()
-            load1 = os.getloadavg()
         finally:
             if owned:
                 objective.close()
@@ -301,8 +339,7 @@ def run_nu(
                     "wall_seconds_all_sessions": wall,
                     "simulated_this_session": cached.evaluated,
                     "replayed_this_session": cached.replayed,
-                    "loadavg_session_start": list(load0),
-                    "loadavg_session_end": list(load1),
+                    "sessions": _read_sessions(rundir),
                 },
             },
         )

@@ -85,6 +85,8 @@ def test_kill_and_resume_gives_the_uninterrupted_outputs(tmp_path, whole):
     run_nu(CONFIG, out, quiet=True, bootstrap=20)
     meta = json.loads((out / "nu.json").read_text())["meta"]
     assert meta["simulated_this_session"] == 0 and meta["replayed_this_session"] == 24
+    # Two sessions simulated (8 and 16 J of 2 trials); the replay-only one is not logged.
+    assert [x["episodes_simulated"] for x in meta["sessions"]] == [16, 32]
     assert _outputs(out) == _outputs(whole)
 
 
