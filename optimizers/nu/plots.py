@@ -177,7 +177,12 @@ def _phase_panels(
         ax_o.scatter(x[m], y[m], s=5, c=colour, lw=0, label=f"{name} ({m.sum()})")
     fly = oc == 2
     ax_g.scatter(x[~fly], y[~fly], s=4, c="lightgrey", lw=0, label="collides or breaks up")
-    sc = ax_g.scatter(x[fly], y[fly], s=7, c=g[fly], cmap="viridis", vmin=1 / 3, vmax=0.85, lw=0)
+    # From isotropy to the run's best flying gamma (all J of the run, not this slice),
+    # so that a model whose flocks stay near 1/3 still shows its structure.
+    top = float(np.nanmax(np.where(outcome(s) == 2, s.gamma_stats()[0], np.nan), initial=0.4))
+    sc = ax_g.scatter(
+        x[fly], y[fly], s=7, c=g[fly], cmap="viridis", vmin=1 / 3, vmax=max(0.4, top), lw=0
+    )
     for ax in axes:
         ax.set_xscale("log")
         ax.set_yscale("log")
