@@ -195,13 +195,20 @@ class Recording:
             "event_agents": np.array([a for e in self.events for a in e.agents], dtype=np.int64),
             "event_offsets": np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
             "seeds": np.array([-1 if s is None else s for s in self.seeds], dtype=np.int64),
-            "meta": np.array(json.dumps(meta)),
+            "meta": np.array(json.dumps(meta, default=_json_scalar)),
         }
         if self.r0 is not None:
             arrays["r0"] = self.r0
         with open(out, "wb") as fh:
             np.savez_compressed(fh, **arrays)
         return out
+
+
+def _json_scalar(value: Any) -> Any:
+    """Write numpy scalars (e.g. an np.int64 n_agents) as Python numbers in the JSON meta."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__} {value!r} in a recording's meta")
 
 
 def load(path: str | os.PathLike[str]) -> Recording:
@@ -222,7 +229,10 @@ def load(path: str | os.PathLike[str]) -> Recording:
                 f"up to {FORMAT_VERSION}"
             )
         cls = _MODELS[meta["model"]]
-        params = cls(**meta["params"])
+        try:
+            params = cls(**meta["params"])
+        except TypeError as err:  # a field this version of flock-opt does not know
+            raise ValueError(f"{path}: its parameters do not fit {cls.__name__}: {err}") from err
         offsets = z["event_offsets"]
         agents = z["event_agents"]
         events = tuple(

@@ -93,7 +93,7 @@ def test_breakup_agents_are_outside_r_break() -> None:
 
 def test_save_and_load_round_trip(tmp_path) -> None:
     rec = record_episode(TOPO, (1.0, 1.0, 1.0, 1.0), [1, 2], n_max=4, env_id="Flock-Topological-v0",
-                         info={"headline": {"gamma": 0.5}})  # fmt: skip
+                         info={"headline": {"trials": np.int64(3)}})  # fmt: skip
     path = rec.save(tmp_path / "sub" / "r.npz")
     back = load(path)
     for name in ("frame", "X", "V", "J", "r0", "gamma"):
