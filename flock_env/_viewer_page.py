@@ -109,7 +109,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
   let HW = META.flocks[0].half_width;
   const TIMES = FRAMES.map((f) => f / FR);
   const STIMES = META.sample_frames.map((f) => f / FR);
-  const TMAX = TIMES[NF - 1];
+  const TMAX = Math.max(TIMES[NF - 1], META.sample_every / FR);
   const POS = new Map(DRAWN.map((a, i) => [a, i]));
   const state = { flock: 0, frame: 0, colour: "dn", zoom: false, n: META.n_max > 1 ? META.n_max : 1,
                   playing: false, timer: null };
@@ -153,7 +153,9 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     const f = META.flocks[state.flock], h = f.headline;
     const names = META.weight_names;
     let J;
-    if (f.J0) {
+    if (META.steps === 0) {
+      J = "J: no step yet";
+    } else if (f.J0) {
       J = "J = (" + f.J0.map((v) => fmt(v, 3)).join(", ") + ") <span style='color:#667'>(" +
           names.join(", ") + ")</span>";
     } else {

@@ -406,19 +406,28 @@ class EpisodeRecorder:
         self._Vs.append(np.array(V, dtype=np.float64))
 
     def recording(self) -> Recording:
-        """The Recording of the intervals flown so far (at least one)."""
+        """The Recording of the intervals flown so far.
+
+        Before the first interval it holds only the initial state as frame 0,
+        with no weights and no gamma samples (J shaped (0, B, K), gamma (0, B, n_max)).
+        """
+        B = self._X.shape[0]
         if self._steps == 0:
-            raise ValueError("nothing recorded yet: call advance(J) at least once")
-        J = np.stack(self._Js)
+            frames, Xs, Vs = [0], [self._X.copy()], [self._V.copy()]
+            J = np.zeros((0, B, self.params.n_weights))
+            gamma = np.zeros((0, B, self.n_max))
+        else:
+            frames, Xs, Vs = self._frames, self._Xs, self._Vs
+            J, gamma = np.stack(self._Js), np.stack(self._gammas)
         events = sorted(self._events, key=lambda e: (e.frame, e.flock, e.kind))
         return Recording(
             params=self.params,
-            frame=np.array(self._frames, dtype=np.int64),
-            X=np.stack(self._Xs),
-            V=np.stack(self._Vs),
+            frame=np.array(frames, dtype=np.int64),
+            X=np.stack(Xs),
+            V=np.stack(Vs),
             J=J,
             r0=None if self._r0 is None else self._r0.copy(),
-            gamma=np.stack(self._gammas),
+            gamma=gamma,
             events=tuple(events),
             seeds=self._seeds,
             border=self.border,

@@ -118,6 +118,8 @@ def _flock_arrays(
         J = J[:, drawn]
     else:  # one row for all agents: (T, 1, K)
         J = J[:, None, :]
+    if J.shape[0] == 0:  # no interval flown yet: no weights to colour by
+        J = np.full((1, 1, rec.params.n_weights), np.nan)
     return {
         "Y": Y,
         "H": heading,
@@ -226,7 +228,7 @@ def page_html(
                 "headline": _headline(rec, b),
                 "half_width": _half_width(rec, b),
                 "J0": [round(float(v), 6) for v in np.ravel(rec.J[0, b])][: p.n_weights]
-                if not rec.per_agent
+                if rec.J.shape[0] > 0 and not rec.per_agent
                 else None,
             }
         )
@@ -254,6 +256,7 @@ def page_html(
             else ["cohesion", "alignment", "separation", "global cohesion"]
         ),
         "per_agent": rec.per_agent,
+        "steps": int(rec.J.shape[0]),
         "break_radius": p.break_radius,
         "body_length": p.body_length,
         "border": rec.border,

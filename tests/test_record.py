@@ -122,8 +122,9 @@ def test_bad_input_is_named(tmp_path) -> None:
         record_episode(METRIC, (1.0, 2.0), [0])
     with pytest.raises(ValueError, match="non-negative"):
         record_episode(METRIC, GOOD, [-1])
-    with pytest.raises(ValueError, match="nothing recorded"):
-        EpisodeRecorder(METRIC, X, V).recording()
+    empty = EpisodeRecorder(METRIC, X, V).recording()  # before any interval: frame 0 only
+    np.testing.assert_array_equal(empty.X[0], X)
+    assert empty.frame.tolist() == [0] and empty.gamma.shape == (0, 1, 10)
     other = tmp_path / "other.npz"
     np.savez(other, a=np.zeros(2))
     with pytest.raises(ValueError, match="not a flock-opt recording"):

@@ -278,13 +278,13 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         """Draw the flock: an (H, W, 3) uint8 array ("rgb_array"), a window ("human"), or None.
 
         "html" returns the text of the viewer page (`flock_env.viewer`) of the
-        episode so far (RuntimeError before the first step).
+        episode so far (after reset: the initial state).
         """
         if self.render_mode is None:
             return None
         if self.render_mode == "html":
-            if self._episode is None or self._episode.steps == 0:
-                raise RuntimeError('render_mode="html" draws the steps so far: step the env first')
+            if self._episode is None:
+                raise RuntimeError("call reset() before render()")
             from flock_env.viewer import page_html
 
             return page_html(self._episode.recording())

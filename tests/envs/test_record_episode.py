@@ -68,9 +68,10 @@ def test_trigger_and_unfinished_episode_on_close(tmp_path) -> None:
 
 def test_render_html_returns_the_page_of_the_episode_so_far() -> None:
     env = gym.make("Flock-Metric-v0", n_agents=20, render_mode="html")
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.render()  # (gym.make's order enforcer would stop it first)
     env.reset(seed=2)
-    with pytest.raises(RuntimeError, match="step the env first"):
-        env.render()
+    assert '"frames":[0]' in env.render()  # the initial state
     for _ in range(3):
         env.step(J)
     page = env.render()
