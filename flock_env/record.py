@@ -195,13 +195,20 @@ class Recording:
             "event_agents": np.array([a for e in self.events for a in e.agents], dtype=np.int64),
             "event_offsets": np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
             "seeds": np.array([-1 if s is None else s for s in self.seeds], dtype=np.int64),
-            "meta": np.array(json.dumps(meta)),
+            "meta": np.array(json.dumps(meta, default=_json_scalar)),
         }
         if self.r0 is not None:
             arrays["r0"] = self.r0
         with open(out, "wb") as fh:
             np.savez_compressed(fh, **arrays)
         return out
+
+
+def _json_scalar(value: Any) -> Any:
+    """Write numpy scalars (e.g. an np.int64 n_agents) as Python numbers in the JSON meta."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__} {value!r} in a recording's meta")
 
 
 def load(path: str | os.PathLike[str]) -> Recording:
@@ -222,7 +229,10 @@ def load(path: str | os.PathLike[str]) -> Recording:
                 f"up to {FORMAT_VERSION}"
             )
         cls = _MODELS[meta["model"]]
-        params = cls(**meta["params"])
+        try:
+            params = cls(**meta["params"])
+        except TypeError as err:  # a field this version of flock-opt does not know
+            raise ValueError(f"{path}: its parameters do not fit {cls.__name__}: {err}") from err
         offsets = z["event_offsets"]
         agents = z["event_agents"]
         events = tuple(
@@ -396,19 +406,28 @@ class EpisodeRecorder:
         self._Vs.append(np.array(V, dtype=np.float64))
 
     def recording(self) -> Recording:
-        """The Recording of the intervals flown so far (at least one)."""
+        """The Recording of the intervals flown so far.
+
+        Before the first interval it holds only the initial state as frame 0,
+        with no weights and no gamma samples (J shaped (0, B, K), gamma (0, B, n_max)).
+        """
+        B = self._X.shape[0]
         if self._steps == 0:
-            raise ValueError("nothing recorded yet: call advance(J) at least once")
-        J = np.stack(self._Js)
+            frames, Xs, Vs = [0], [self._X.copy()], [self._V.copy()]
+            J = np.zeros((0, B, self.params.n_weights))
+            gamma = np.zeros((0, B, self.n_max))
+        else:
+            frames, Xs, Vs = self._frames, self._Xs, self._Vs
+            J, gamma = np.stack(self._Js), np.stack(self._gammas)
         events = sorted(self._events, key=lambda e: (e.frame, e.flock, e.kind))
         return Recording(
             params=self.params,
-            frame=np.array(self._frames, dtype=np.int64),
-            X=np.stack(self._Xs),
-            V=np.stack(self._Vs),
+            frame=np.array(frames, dtype=np.int64),
+            X=np.stack(Xs),
+            V=np.stack(Vs),
             J=J,
             r0=None if self._r0 is None else self._r0.copy(),
-            gamma=np.stack(self._gammas),
+            gamma=gamma,
             events=tuple(events),
             seeds=self._seeds,
             border=self.border,
