@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow bench lint clean
+.PHONY: demo test test-slow bench bench-quick lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,8 +39,14 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
+# Every row of docs/PERFORMANCE.md's speed table in one run (about 35 minutes on a
+# quiet 2-core machine, most of it `reproduce all --trials 1000`); bench-quick is
+# a smoke run of the same rows without the GA and reproduce timings.
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.throughput
+	$(BIN)/python -m benchmarks.all --reproduce
+
+bench-quick: $(STAMP)
+	$(BIN)/python -m benchmarks.all --quick
 
 lint: $(STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

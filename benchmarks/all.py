@@ -1,0 +1,178 @@
+"""Every row of the speed table of docs/PERFORMANCE.md, in one run (`make bench`).
+
+    .venv/bin/python -m benchmarks.all                 # kernels, load, N sweep, envs, GA
+    .venv/bin/python -m benchmarks.all --reproduce     # ... and `reproduce all --trials 1000`
+    .venv/bin/python -m benchmarks.all --quick         # a short smoke run (no GA)
+
+Rows:
+  1. kernel rates at B = 64, N = 100, both models, beside the plain-numpy
+     reference of tests/reference.py, and their ratio;
+  2. the under-load ratio: two busy processes are started (and stopped) by
+     this script; the rate with the default numba threads divided by the rate
+     with one thread, both under that load (>= 0.9 wanted);
+  3. the N sweep 100 ... 5,000 (B = 1, both models), time per frame, the
+     fitted exponent and the ratio N = 3,000 / N = 300;
+  4. env steps/s: one `Flock-Metric-v0`, and `make_vec` with 16 envs, beside
+     the kernel's own rate for the same flocks (benchmarks/env_steps.py);
+  5. the paper's GA at full settings, one run, as a user runs it
+     (`flock-opt optimize --optimizer ga --seed 0`), wall time;
+  6. with --reproduce: `flock-opt reproduce all --trials 1000`, wall time.
+Every rate is the best of several timed blocks (the least disturbed by other
+processes); the load average is printed before and after every section.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from benchmarks import env_steps, throughput
+
+
+def _load() -> str:
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _rate(model: str, B: int, N: int, frames: int, repeats: int) -> float:
+    """Package flock-frames per second (best of repeats)."""
+    p = throughput._params(model, N)
+    return B * frames / throughput._package_time(p, B, frames, repeats)
+
+
+def kernels(repeats: int, quick: bool) -> None:
+    """Row 1: B = 64, N = 100 against the numpy reference."""
+    print(f"1. kernels, B = 64, N = 100 (load {_load()})")
+    print(f"   {'model':<12}{'package fr/s':>14}{'reference fr/s':>16}{'ratio':>8}")
+    for model in ("metric", "topological"):
+        p = throughput._params(model, 100)
+        frames = 20 if quick else 100
+        pkg = 64 * frames / throughput._package_time(p, 64, frames, repeats)
+        ref_frames = 1 if quick else 3
+        ref = 64 * ref_frames / throughput._reference_time(p, 64, ref_frames, max(1, repeats // 2))
+        print(f"   {model:<12}{pkg:>14,.0f}{ref:>16,.0f}{pkg / ref:>7.1f}x")
+
+
+def under_load(repeats: int, quick: bool) -> None:
+    """Row 2: default threads / one thread, with two busy processes on the machine."""
+    default = numba.get_num_threads()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        time.sleep(1.0)
+        print(f"2. under load: two busy processes started (load {_load()})")
+        many_h = f"{default} threads fr/s"
+        print(f"   {'model':<12}{'B':>4}{many_h:>18}{'1 thread fr/s':>15}{'ratio':>8}")
+        frames = 20 if quick else 60
+        for model in ("metric", "topological"):
+            for B in (8, 64):
+                numba.set_num_threads(default)
+                many = _rate(model, B, 100, frames, repeats)
+                numba.set_num_threads(1)
+                one = _rate(model, B, 100, frames, repeats)
+                numba.set_num_threads(default)
+                print(f"   {model:<12}{B:>4}{many:>18,.0f}{one:>15,.0f}{many / one:>8.2f}")
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+        numba.set_num_threads(default)
+    print(f"   busy processes stopped (load {_load()})")
+
+
+def n_sweep(repeats: int, quick: bool) -> None:
+    """Row 3: time per frame against N at the paper's densities, B = 1."""
+    sizes = (100, 300, 1000) if quick else (100, 300, 1000, 3000, 5000)
+    print(f"3. N sweep, B = 1 (load {_load()})")
+    print(f"   {'model':<12}" + "".join(f"{f'N={n}':>11}" for n in sizes) + "   (ms per frame)")
+    for model in ("metric", "topological"):
+        costs = []
+        for N in sizes:
+            frames = max(5, round((40 if quick else 200) * (300 / max(N, 300))))
+            p = throughput._params(model, N)
+            costs.append(throughput._package_time(p, 1, frames, repeats) / frames)
+        slope = np.polyfit(np.log(sizes), np.log(costs), 1)[0]
+        row = "".join(f"{1e3 * c:>11.3f}" for c in costs)
+        ratio = ""
+        if 300 in sizes and 3000 in sizes:
+            ratio = f", N=3000 / N=300: {costs[sizes.index(3000)] / costs[sizes.index(300)]:.1f}x"
+        print(f"   {model:<12}{row}   cost ~ N^{slope:.2f}{ratio}")
+
+
+def envs(repeats: int, quick: bool) -> None:
+    """Row 4: env steps per second beside the kernel's own rate."""
+    steps = 50 if quick else 200
+    env_id = "Flock-Metric-v0"
+    print(f"4. envs, {env_id} (load {_load()})")
+    single = env_steps.single_env_rate(env_id, steps, repeats)
+    k1, k1m = env_steps.kernel_rates(env_id, 1, steps, repeats)
+    vec = env_steps.vector_env_rate(env_id, 16, max(steps // 16, 10), repeats)
+    kb, kbm = env_steps.kernel_rates(env_id, 16, max(steps // 16, 10), repeats)
+    print(f"   {'':28}{'env steps/s':>12}{'kernel':>10}{'+ measure':>11}{'env/kernel':>12}")
+    print(f"   {'single env':28}{single:>12,.0f}{k1:>10,.0f}{k1m:>11,.0f}{single / k1m:>12.2f}")
+    print(f"   {'make_vec, 16 envs':28}{vec:>12,.0f}{kb:>10,.0f}{kbm:>11,.0f}{vec / kbm:>12.2f}")
+
+
+def _flock_opt() -> list[str]:
+    exe = Path(sys.executable).with_name("flock-opt")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "optimizers.cli"]
+
+
+def _timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def ga_run() -> None:
+    """Row 5: the paper's GA at full settings, one run, through the CLI."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [*_flock_opt(), "optimize", "--optimizer", "ga", "--seed", "0", "--out",
+               f"{tmp}/ga", "--quiet"]  # fmt: skip
+        print(f"5. paper GA, full settings: {' '.join(cmd[-7:-3])} ... (load {_load()})")
+        seconds = _timed(cmd)
+        print(f"   {seconds:.0f} s wall (load after {_load()})")
+
+
+def reproduce_all() -> None:
+    """Row 6: `flock-opt reproduce all --trials 1000`."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [*_flock_opt(), "reproduce", "all", "--trials", "1000", "--out", tmp, "--quiet"]
+        print(f"6. reproduce all --trials 1000 (load {_load()})")
+        seconds = _timed(cmd)
+        print(f"   {seconds:.0f} s wall = {seconds / 60:.1f} min (load after {_load()})")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print every row."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a short smoke run (no GA)")
+    ap.add_argument("--reproduce", action="store_true", help="also time reproduce all")
+    ap.add_argument("--repeats", type=int, default=None)
+    args = ap.parse_args(argv)
+    repeats = args.repeats or (2 if args.quick else 5)
+    t0 = time.perf_counter()
+    print(
+        f"flock-opt speed table: numba {numba.__version__}, {numba.get_num_threads()} threads, "
+        f"cpus {os.cpu_count()}, affinity {len(os.sched_getaffinity(0))}, best of {repeats}"
+    )
+    throughput._warm_up(("metric", "topological"))
+    kernels(repeats, args.quick)
+    under_load(repeats, args.quick)
+    n_sweep(max(2, repeats // 2), args.quick)
+    envs(repeats, args.quick)
+    if not args.quick:
+        ga_run()
+    if args.reproduce:
+        reproduce_all()
+    print(f"total {time.perf_counter() - t0:.0f} s (load {_load()})")
+
+
+if __name__ == "__main__":
+    main()
