@@ -2,31 +2,44 @@
 
 Run from the repository root:
 
-    python -m benchmarks.throughput            # full run, about 1-3 minutes on 2 cores
-    python -m benchmarks.throughput --quick    # a few seconds
+    python -m benchmarks.throughput            # full run, a few minutes on 2 cores
+    python -m benchmarks.throughput --quick    # under a minute
+
+It prints three tables:
+1. kernel rates at N = 100 (B = 1, 16, 64) beside the plain-numpy reference frame
+   of tests/reference.py, and their ratio;
+2. the under-load ratio: the default thread settings against one numba thread,
+   both with two busy processes on the machine (the benchmark starts them itself
+   and stops them);
+3. the cost per frame against N (100 ... 5,000, one flock), the fitted exponent
+   and the N = 3,000 / N = 300 ratio (all pairs below `_grid.GRID_MIN_N`, cell
+   lists and grid k-NN above).
 
 One flock-frame is one synchronous update of all N agents of one flock, so a batch of
 B flocks run for F frames is B x F flock-frames. Numba compilation is excluded by a
 warm-up call before any timing. Each measurement is repeated and the best (shortest)
-time is kept, the usual choice for timing compiled code on a shared machine.
+wall time is kept, the usual choice for timing compiled code on a shared machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
-from flock_env import dynamics
+from flock_env import _grid, dynamics
 from flock_env.params import MetricParams, TopologicalParams
 from tests.reference import reference_metric_step, reference_topological_step
 
 FloatArray = npt.NDArray[np.float64]
 Params = MetricParams | TopologicalParams
+MODELS = ("metric", "topological")
 
 
 def _params(model: str, n_agents: int) -> Params:
@@ -78,16 +91,15 @@ def _reference_time(params: Params, B: int, n_frames: int, repeats: int, seed: i
     return _best_time(run, repeats)
 
 
-def _warm_up(models: tuple[str, ...]) -> float:
+def _warm_up() -> float:
     """Compile the kernels (first call) outside any timing; returns the time it took."""
     t0 = time.perf_counter()
-    for model in models:
-        p = _params(model, 20)
-        X, V, J, r0 = _state(p, 2, 1)
-        dynamics.simulate(X, V, J, p, 2, r0=r0)
-        dynamics.simulate(
-            X, V, np.broadcast_to(J[:, None, :], (2, 20, J.shape[1])).copy(), p, 2, r0=r0
-        )
+    for model in MODELS:
+        for N, search in ((20, "pairs"), (_grid.GRID_MIN_N, "grid")):
+            p = _params(model, N)
+            X, V, J, r0 = _state(p, 2, 1)
+            for driver in ("serial", "flocks", "agents"):
+                dynamics.simulate(X, V, J, p, 2, r0=r0, driver=driver, search=search)
     return time.perf_counter() - t0
 
 
@@ -99,79 +111,133 @@ def _load() -> str:
         return "n/a"
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Print the throughput table and the fitted cost exponent."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="short run (a few seconds)")
-    parser.add_argument("--repeats", type=int, default=None, help="timings per entry")
-    parser.add_argument("--threads", type=int, default=None, help="numba threads to use")
-    args = parser.parse_args(argv)
+def _busy(stop: object) -> None:
+    """A CPU-bound loop until `stop` (a multiprocessing Event) is set."""
+    x = 0
+    while not stop.is_set():  # type: ignore[attr-defined]
+        for _ in range(100_000):
+            x += 1
 
-    import numba
 
-    if args.threads is not None:
-        numba.set_num_threads(args.threads)
-
-    t_start = time.perf_counter()
-    quick = args.quick
-    repeats = args.repeats or (2 if quick else 5)
-    models = ("metric", "topological")
-    batches = (1, 8, 64)
-    # Package frames per batch size (fewer at B = 64 to keep the run short).
-    pkg_frames = {1: 40, 8: 40, 64: 20} if quick else {1: 200, 8: 200, 64: 100}
-    # Reference frames per batch size: the reference costs O(B N^2) per frame in numpy.
-    ref_frames = {1: 10, 8: 3, 64: 1} if quick else {1: 40, 8: 10, 64: 3}
-    sizes = (100, 300, 1000) if quick else (100, 300, 1000, 3000)
-
-    print("flock-opt dynamics throughput (one flock-frame = all N agents updated once)")
-    print(
-        f"numpy {np.__version__}, numba {numba.__version__}, "
-        f"numba threads {numba.get_num_threads()}, cpus {os.cpu_count()}, "
-        f"best of {repeats}{', --quick' if quick else ''}"
-    )
-    print(f"load average before: {_load()}  (other processes on the machine skew timings)")
-    print(f"warm-up (numba compilation, untimed below): {_warm_up(models):.1f} s")
-    print()
-
-    print("N = 100: package simulate vs numpy reference, flock-frames per second")
+def _rates_table(quick: bool, repeats: int) -> None:
+    print("1. N = 100: package simulate vs numpy reference, flock-frames per second")
+    pkg_frames = {1: 40, 16: 40, 64: 20} if quick else {1: 200, 16: 100, 64: 100}
+    ref_frames = {1: 10, 16: 2, 64: 1} if quick else {1: 40, 16: 6, 64: 3}
     header = (
         f"{'model':<12}{'B':>4}  {'package fr/s':>14}{'frames':>8}  "
-        f"{'reference fr/s':>15}{'frames':>8}  {'speed-up':>9}"
+        f"{'reference fr/s':>15}{'frames':>8}  {'ratio':>8}"
     )
     print(header)
     print("-" * len(header))
-    for model in models:
+    for model in MODELS:
         p = _params(model, 100)
-        for B in batches:
+        for B in (1, 16, 64):
             t_pkg = _package_time(p, B, pkg_frames[B], repeats)
             t_ref = _reference_time(p, B, ref_frames[B], repeats)
             rate_pkg = B * pkg_frames[B] / t_pkg
             rate_ref = B * ref_frames[B] / t_ref
             print(
                 f"{model:<12}{B:>4}  {rate_pkg:>14,.0f}{pkg_frames[B]:>8}  "
-                f"{rate_ref:>15,.0f}{ref_frames[B]:>8}  {rate_pkg / rate_ref:>8.1f}x"
+                f"{rate_ref:>15,.0f}{ref_frames[B]:>8}  {rate_pkg / rate_ref:>7.1f}x"
             )
     print()
 
-    print("Cost vs N: package simulate, B = 1")
+
+def _under_load_table(quick: bool, repeats: int) -> None:
+    """Default threads vs one thread with two busy processes running."""
+    threads = numba.get_num_threads()
+    print(
+        f"2. Under load: two busy processes started; default settings ({threads} numba "
+        "threads, auto driver) vs one thread, B = 64, N = 100"
+    )
+    header = f"{'model':<12}{'default fr/s':>14}{'1 thread fr/s':>15}{'ratio':>8}"
+    print(header)
+    print("-" * len(header))
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    procs = [ctx.Process(target=_busy, args=(stop,), daemon=True) for _ in range(2)]
+    for proc in procs:
+        proc.start()
+    try:
+        time.sleep(1.0)
+        frames = 20 if quick else 50
+        rounds = 2 if quick else 3
+        for model in MODELS:
+            p = _params(model, 100)
+            best = {"default": np.inf, "one": np.inf}
+            for _ in range(rounds):  # interleaved, so both see the same load
+                best["default"] = min(best["default"], _package_time(p, 64, frames, repeats))
+                numba.set_num_threads(1)
+                try:
+                    best["one"] = min(best["one"], _package_time(p, 64, frames, repeats))
+                finally:
+                    numba.set_num_threads(threads)
+            r_def = 64 * frames / best["default"]
+            r_one = 64 * frames / best["one"]
+            print(f"{model:<12}{r_def:>14,.0f}{r_one:>15,.0f}{r_def / r_one:>8.2f}")
+    finally:
+        stop.set()
+        for proc in procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+    print(f"(load average during and after: {_load()})")
+    print()
+
+
+def _sweep_table(quick: bool, repeats: int) -> None:
+    sizes = (100, 300, 1000, 3000) if quick else (100, 300, 1000, 2000, 3000, 5000)
+    print(
+        f"3. Cost vs N: package simulate, B = 1, default threads (grid from N = {_grid.GRID_MIN_N})"
+    )
     header = f"{'model':<12}{'N':>6}{'frames':>8}  {'ms / frame':>11}  {'flock-frames/s':>15}"
     print(header)
     print("-" * len(header))
-    for model in models:
+    for model in MODELS:
         costs = []
         for N in sizes:
-            # Frames scaled as N^-2 (the expected cost), at least 10.
-            n_frames = max(10, round((40 if quick else 200) * (100 / N) ** 2))
+            n_frames = max(4, round((40 if quick else 200) * (100 / N)))
             t = _package_time(_params(model, N), 1, n_frames, repeats) / n_frames
             costs.append(t)
             print(f"{model:<12}{N:>6}{n_frames:>8}  {1e3 * t:>11.3f}  {1 / t:>15,.0f}")
         logn, logc = np.log(np.asarray(sizes, float)), np.log(np.asarray(costs))
         slope = np.polyfit(logn, logc, 1)[0]
-        local = np.diff(logc) / np.diff(logn)
-        local_txt = ", ".join(
-            f"{a}-{b}: {s:.2f}" for a, b, s in zip(sizes[:-1], sizes[1:], local, strict=True)
+        big = [(a, c) for a, c in zip(sizes, costs, strict=True) if a >= 300]
+        slope_big = np.polyfit(np.log([a for a, _ in big]), np.log([c for _, c in big]), 1)[0]
+        ratio = costs[sizes.index(3000)] / costs[sizes.index(300)]
+        print(
+            f"{model:<12}cost ~ N^{slope:.2f} over all N, N^{slope_big:.2f} from N = 300; "
+            f"N = 3000 / N = 300 per frame: {ratio:.1f}x"
         )
-        print(f"{model:<12}cost ~ N^{slope:.2f} (log-log fit over all N; local {local_txt})")
+    print()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the three tables."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short run (under a minute)")
+    parser.add_argument("--repeats", type=int, default=None, help="timings per entry")
+    parser.add_argument("--threads", type=int, default=None, help="numba threads to use")
+    parser.add_argument("--no-load", action="store_true", help="skip the under-load table")
+    args = parser.parse_args(argv)
+    if args.threads is not None:
+        numba.set_num_threads(args.threads)
+
+    t_start = time.perf_counter()
+    repeats = args.repeats or (2 if args.quick else 5)
+    print("flock-opt dynamics throughput (one flock-frame = all N agents updated once)")
+    print(
+        f"numpy {np.__version__}, numba {numba.__version__}, "
+        f"numba threads {numba.get_num_threads()}, cpus {os.cpu_count()}, "
+        f"best of {repeats}{', --quick' if args.quick else ''}"
+    )
+    print(f"load average before: {_load()}  (other processes on the machine skew timings)")
+    print(f"warm-up (numba compilation, untimed below): {_warm_up():.1f} s")
+    print()
+    _rates_table(args.quick, repeats)
+    if not args.no_load:
+        _under_load_table(args.quick, repeats)
+    _sweep_table(args.quick, repeats)
     print(f"load average after: {_load()}; total {time.perf_counter() - t_start:.0f} s")
 
 

@@ -53,7 +53,8 @@ from flock_env import _grid
 _FAST = {"reassoc", "contract"}
 
 #: Option codes, the layout of the int64 array `opt` passed to the drivers.
-O_MODEL, O_NC, O_NEAREST, O_SPEED, O_SEP, O_GRID = 0, 1, 2, 3, 4, 5
+#: O_R0_BITS: the bits of R0^2 (m^2) read as int64 (see `_min_bits`).
+O_MODEL, O_NC, O_NEAREST, O_SPEED, O_SEP, O_GRID, O_R0_BITS = 0, 1, 2, 3, 4, 5, 6
 #: The layout of the float64 array `prm`: R (m), R0 (m), eta.
 P_R, P_R0, P_ETA = 0, 1, 2
 
@@ -171,17 +172,15 @@ def _metric_sums_run(
     xi: float,
     yi: float,
     zi: float,
-    me: int,
     R2: float,
     row: np.ndarray,
-) -> tuple[float, float, float, float, float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float, float, float]:
     """Sums over the j in j0..j1-1 with r_ij < R (N_i, i included), one vectorised pass.
 
     x .. sp: (n,) positions (m), velocities (m per frame) and speeds of the agents
-    searched; me: agent i's own position in them (-1 if absent). Writes row[j] =
-    r_ij^2 (m^2). Returns (count, sum dx, sum dy, sum dz, sum vx, sum vy, sum vz,
-    sum |V_j|, min over j != me of r_ij^2). The selection is a 0/1 weight rather
-    than a branch so that the loop vectorises.
+    searched. Writes row[j] = r_ij^2 (m^2). Returns (count, sum dx, sum dy, sum dz,
+    sum vx, sum vy, sum vz, sum |V_j|). The selection is a 0/1 weight rather than
+    a branch so that the loop vectorises.
     """
     cnt = 0.0
     cx = 0.0
@@ -191,7 +190,6 @@ def _metric_sums_run(
     ay = 0.0
     az = 0.0
     spd = 0.0
-    best = np.inf
     for j in range(j0, j1):
         dx = x[j] - xi
         dy = y[j] - yi
@@ -207,9 +205,24 @@ def _metric_sums_run(
         ay += w * vy[j]
         az += w * vz[j]
         spd += w * sp[j]
-        other = d2 if j != me else np.inf
-        best = other if other < best else best
-    return cnt, cx, cy, cz, ax, ay, az, spd, best
+    return cnt, cx, cy, cz, ax, ay, az, spd
+
+
+@njit(inline="always")
+def _min_bits(bits: np.ndarray, j0: int, j1: int, m: int) -> int:
+    """min(m, bits[j0:j1]): the smallest of squared distances given by their bits.
+
+    Non-negative doubles order as their bit patterns read as int64, and an integer
+    minimum vectorises where a floating-point one (NaN rules) does not.
+    """
+    for j in range(j0, j1):
+        v = bits[j]
+        m = v if v < m else m
+    return m
+
+
+#: The bits of +inf read as int64: above those of every finite non-negative double.
+_INF_BITS = int(np.array(np.inf).view(np.int64))
 
 
 @njit(inline="always")
@@ -219,7 +232,7 @@ def _metric_update(
     J: np.ndarray,
     b: int,
     i: int,
-    sums: tuple[float, float, float, float, float, float, float, float, float],
+    sums: tuple[float, float, float, float, float, float, float, float],
     sdx: float,
     sdy: float,
     sdz: float,
@@ -230,7 +243,7 @@ def _metric_update(
     sums: `_metric_sums_run` over N_i; (sdx, sdy, sdz): X_j1 - X_i in m where the
     nearest other j1 is closer than R0, else (0, 0, 0).
     """
-    cnt, cx, cy, cz, ax, ay, az, spd, _ = sums
+    cnt, cx, cy, cz, ax, ay, az, spd = sums
     # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric)
     ucx, ucy, ucz = _unit(cx / cnt, cy / cnt, cz / cnt)
     # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
@@ -263,39 +276,43 @@ def _frame_metric_pairs(
     b: int,
     lo: int,
     hi: int,
+    opt: np.ndarray,
     prm: np.ndarray,
     nn: np.ndarray,
     row: np.ndarray,
 ) -> None:
     """Metric agents lo..hi-1 of flock b, all pairs; nn[b, i] = squared nn distance."""
     R = prm[P_R]
-    R0 = prm[P_R0]
     x = S[src, 0, b]
     y = S[src, 1, b]
     z = S[src, 2, b]
     N = x.shape[0]
+    bits = row.view(np.int64)
+    nn_bits = nn.view(np.int64)
+    r0_bits = opt[O_R0_BITS]
     for i in range(lo, hi):
         xi = x[i]
         yi = y[i]
         zi = z[i]
         sums = _metric_sums_run(
-            x, y, z, S[src, 3, b], S[src, 4, b], S[src, 5, b], sp[b], 0, N, xi, yi, zi, i,
-            R * R, row,
+            x, y, z, S[src, 3, b], S[src, 4, b], S[src, 5, b], sp[b], 0, N, xi, yi, zi, R * R,
+            row,
         )  # fmt: skip
-        best = sums[8]
+        bits[i] = _INF_BITS  # i is not its own nearest other
+        best = _min_bits(bits, 0, N, _INF_BITS)
         sdx = 0.0
         sdy = 0.0
         sdz = 0.0
-        if best < R0 * R0:
-            # j1: the first (lowest) index at the minimum distance
+        if best < r0_bits:
+            # j1, the nearest other, is closer than R0: the first (lowest) index
             for j in range(N):
-                if row[j] == best and j != i:
+                if bits[j] == best:
                     sdx = x[j] - xi
                     sdy = y[j] - yi
                     sdz = z[j] - zi
                     break
         _metric_update(S, src, J, b, i, sums, sdx, sdy, sdz, prm[P_ETA])
-        nn[b, i] = best
+        nn_bits[b, i] = best
 
 
 @njit(cache=True)
@@ -306,6 +323,7 @@ def _frame_metric_grid(
     b: int,
     lo: int,
     hi: int,
+    opt: np.ndarray,
     prm: np.ndarray,
     nn: np.ndarray,
     row: np.ndarray,
@@ -326,7 +344,9 @@ def _frame_metric_grid(
     optimiser change results from one calling context to another).
     """
     R = prm[P_R]
-    R0 = prm[P_R0]
+    bits = row.view(np.int64)
+    nn_bits = nn.view(np.int64)
+    r0_bits = opt[O_R0_BITS]
     for i in range(lo, hi):
         xi = S[src, 0, b, i]
         yi = S[src, 1, b, i]
@@ -343,16 +363,14 @@ def _frame_metric_grid(
         ay = 0.0
         az = 0.0
         spd = 0.0
-        best = np.inf
         for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
             for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
                 base = nx * (gy + ny * gz)
                 q0 = start[base + x0]
                 q1 = start[base + x1 + 1]
                 part = _metric_sums_run(
-                    Q[0], Q[1], Q[2], Q[3], Q[4], Q[5], Q[6], q0, q1, xi, yi, zi, me,
-                    R * R, row,
-                )  # fmt: skip
+                    Q[0], Q[1], Q[2], Q[3], Q[4], Q[5], Q[6], q0, q1, xi, yi, zi, R * R, row
+                )
                 cnt += part[0]
                 sx += part[1]
                 sy += part[2]
@@ -361,25 +379,30 @@ def _frame_metric_grid(
                 ay += part[5]
                 az += part[6]
                 spd += part[7]
-                best = min(best, part[8])
+        bits[me] = _INF_BITS  # i is not its own nearest other
+        best = _INF_BITS
+        for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
+            for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+                base = nx * (gy + ny * gz)
+                best = _min_bits(bits, start[base + x0], start[base + x1 + 1], best)
         sdx = 0.0
         sdy = 0.0
         sdz = 0.0
-        if best < R0 * R0:
+        if best < r0_bits:
             # j1: the lowest original index at the minimum distance
             j1 = -1
             for gz in range(max(cz - 1, 0), min(cz + 1, nz - 1) + 1):
                 for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
                     base = nx * (gy + ny * gz)
                     for q in range(start[base + x0], start[base + x1 + 1]):
-                        if row[q] == best and q != me and (j1 < 0 or order[q] < j1):
+                        if bits[q] == best and (j1 < 0 or order[q] < j1):
                             j1 = order[q]
             sdx = S[src, 0, b, j1] - xi
             sdy = S[src, 1, b, j1] - yi
             sdz = S[src, 2, b, j1] - zi
-        sums = (cnt, sx, sy, sz, ax, ay, az, spd, best)
+        sums = (cnt, sx, sy, sz, ax, ay, az, spd)
         _metric_update(S, src, J, b, i, sums, sdx, sdy, sdz, prm[P_ETA])
-        nn[b, i] = best
+        nn_bits[b, i] = best
 
 
 # ----------------------------------------------------------------------------------
@@ -768,11 +791,11 @@ def _frame(
     if opt[O_MODEL] == 0:
         if opt[O_GRID]:
             _frame_metric_grid(
-                S, src, J, b, lo, hi, prm, nn, rows[t, 0], geom[b], start[b], order[b], Q[b],
+                S, src, J, b, lo, hi, opt, prm, nn, rows[t, 0], geom[b], start[b], order[b], Q[b],
                 pos[b],
             )  # fmt: skip
         else:
-            _frame_metric_pairs(S, src, sp, J, b, lo, hi, prm, nn, rows[t, 0])
+            _frame_metric_pairs(S, src, sp, J, b, lo, hi, opt, prm, nn, rows[t, 0])
     else:
         _frame_topological(
             S, src, sp, com, J, r0, b, lo, hi, opt, prm, nn, rows[t], tops[t, 0], tops[t, 1],
@@ -982,9 +1005,6 @@ def _run_by_agent(
 # Entry points
 # ----------------------------------------------------------------------------------
 
-#: One flock with at least this many agents is split over threads agent by agent.
-AGENT_SPLIT_MIN_N = 400
-
 DRIVERS = ("auto", "flocks", "agents", "serial")
 
 
@@ -1018,12 +1038,16 @@ def choose_threads(B: int, N: int) -> int:
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
-    """The driver "auto" picks: serial for one thread or one small flock, else parallel."""
-    if threads <= 1:
+    """The driver "auto" picks: "flocks" for B >= 2 flocks and 2+ threads, else serial.
+
+    One flock is never split over threads by default: the "agents" driver opens a
+    parallel region every frame, and with other processes on the cores each frame
+    waits for a descheduled thread (measured: N = 1000, two threads 11-20 ms per
+    frame against 2.4-4.2 ms on one). It stays available as driver="agents".
+    """
+    if threads <= 1 or B < 2:
         return "serial"
-    if B >= 2:
-        return "flocks"
-    return "agents" if N >= AGENT_SPLIT_MIN_N else "serial"
+    return "flocks"
 
 
 def run(
@@ -1065,7 +1089,11 @@ def run(
     # Scratch indexed by numba's thread id, which is below NUMBA_NUM_THREADS.
     slots = int(numba.config.NUMBA_NUM_THREADS)
     k = max(n_c, 1)
-    opt = np.array([model, n_c, int(nearest_separation), speed_rule, separation, int(grid)])
+    r0_bits = int(np.array(R0 * R0).view(np.int64))
+    opt = np.array(
+        [model, n_c, int(nearest_separation), speed_rule, separation, int(grid), r0_bits],
+        dtype=np.int64,
+    )
     prm = np.array([R, R0, eta], dtype=np.float64)
     Bg, Ng = (B, N) if grid else (1, 1)
     args = (

@@ -243,9 +243,9 @@ def simulate(
         r0: (B, N) per-agent separation radius base in m; topological model only.
         driver: How the work is split over numba's threads: "flocks" (each thread
             runs whole flocks), "agents" (every frame split over agents), "serial",
-            or "auto" (serial for one thread or one flock of fewer than 400 agents,
-            "flocks" for B >= 2, "agents" for one large flock). All give
-            bit-identical results; see docs/PERFORMANCE.md.
+            or "auto" ("flocks" for B >= 2 with 2+ threads, else "serial"; threads
+            at most min(numba threads, CPUs of the affinity mask, B)). All give
+            bit-identical results; see docs/MODEL.md, "Kernels".
         search: How neighbours are found: "pairs" (all pairs), "grid" (cell lists
             and grid k-NN, `flock_env._grid`), or "auto" (the grid from
             `_grid.GRID_MIN_N` = 400 agents on). Both give the same neighbours; the

@@ -43,7 +43,7 @@ def test_auto_choice() -> None:
     assert choose_driver(64, 100, 1) == "serial"
     assert choose_driver(64, 100, 2) == "flocks"
     assert choose_driver(1, 100, 2) == "serial"
-    assert choose_driver(1, 3000, 2) == "agents"
+    assert choose_driver(1, 3000, 2) == "serial"  # one flock: never a region per frame
 
 
 def test_unknown_driver_raises() -> None:
