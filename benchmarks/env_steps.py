@@ -10,9 +10,13 @@ Prints, for `Flock-Metric-v0` (or --env):
     as steps/s; the ratio env / kernel is the share of the time spent in
     the kernels (1.0 = no overhead).
 The load average is printed before and after; every rate is the best of
---repeats blocks (the least disturbed by other processes on the machine).
+--repeats blocks (the least disturbed by other processes on the machine), by
+the wall clock or, with --clock cpu, by this process's CPU time (steadier on a
+loaded machine; with NUMBA_NUM_THREADS=1 it is the work done, while with more
+threads it also counts the threads' waiting).
 
     .venv/bin/python -m benchmarks.env_steps [--env Flock-Metric-v0] [--num-envs 16]
+        [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from flock_env import measures
 from flock_env.dynamics import simulate
 
 CASE3 = {3: [0.190, 0.895, 1.0], 4: [0.3, 0.9, 1.0, 0.1]}
+CLOCK: Callable[[], float] = time.perf_counter
 
 
 def best_rate(block: Callable[[], int], repeats: int) -> float:
@@ -37,9 +42,9 @@ def best_rate(block: Callable[[], int], repeats: int) -> float:
     block()  # compile and warm up
     best = 0.0
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = CLOCK()
         n = block()
-        best = max(best, n / (time.perf_counter() - t))
+        best = max(best, n / max(CLOCK() - t, 1e-9))
     return best
 
 
@@ -107,14 +112,17 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=16)
     parser.add_argument("--steps", type=int, default=200, help="env steps per timed block")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     B, st, rep = args.num_envs, args.steps, args.repeats
     single = single_env_rate(args.env, st, rep)
     k1_frames, k1_all = kernel_rates(args.env, 1, st, rep)
     vec = vector_env_rate(args.env, B, max(st // B, 10), rep)
     kb_frames, kb_all = kernel_rates(args.env, B, max(st // B, 10), rep)
-    print(f"{args.env}, sample_every frames per step")
+    print(f"{args.env}, sample_every frames per step, {args.clock} clock")
     print(f"{'':32s}{'steps/s':>10s}{'kernel frames':>15s}{'+ measure':>11s}{'env/kernel':>12s}")
     print(f"{'single env':32s}{single:10.0f}{k1_frames:15.0f}{k1_all:11.0f}{single / k1_all:12.2f}")
     name = f"make_vec {B} envs (env-steps/s)"
