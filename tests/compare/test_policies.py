@@ -122,7 +122,8 @@ def test_ppo_shared_trains_on_the_per_agent_env(tmp_path) -> None:
                           algo_kwargs={"n_steps": 8, "batch_size": 8, "n_epochs": 2},
                           policy_kwargs={"action_bias_init": [0.2, 0.9, 1.0]})  # fmt: skip
     run = opt.run_policy(objective=obj, budget=4, rundir=RunDir(tmp_path))
-    assert run.x.shape == (12 * K,) and run.timesteps >= 16
+    # (4 - 1 evaluation episode) x 4 steps = 12 steps, in whole rollouts of 8: 8 steps.
+    assert run.x.shape == (12 * K,) and run.timesteps == 8 and run.episodes == 3
     assert (tmp_path / "model.zip").stat().st_size > 0
     from stable_baselines3 import PPO
 
