@@ -134,4 +134,4 @@ def test_ppo_shared_trains_on_the_per_agent_env(tmp_path) -> None:
     shared = FlockObjective("Flock-Metric-v0", trials=1, n_agents=12, n_samples=4)
     bad = SharedPolicyPPO(shared.dim, shared.lower, shared.upper, 0, n_envs=1)
     with pytest.raises(ValueError, match="per-agent env"):
-        bad.run_policy(objective=shared, budget=1)
+        bad.run_policy(objective=shared, budget=8)
