@@ -602,6 +602,8 @@ def update(doc_path: Path, out: Path) -> None:
     doc = splice(doc, "timings", timings(out))
     if "<!-- readings-table:begin -->" in doc:
         doc = splice(doc, "readings-table", readings_markdown(out))
+    if "<!-- topological-ga:begin -->" in doc:
+        doc = splice(doc, "topological-ga", topological_ga_markdown(out))
     doc_path.write_text(doc, encoding="utf-8")
 
 
@@ -867,6 +869,65 @@ def readings_markdown(out: Path) -> str:
         + "\n"
     )
     return head + "".join("| " + " | ".join(r) + " |\n" for r in readings_rows(out))
+
+
+def topological_ga_markdown(out: Path) -> str:
+    """Runs of every `topological_ga*.json` in `out` and their optimum, as Markdown."""
+    lines = [
+        "| file | optimiser | seed | episodes | best search gamma(1) | held-out gamma(1) "
+        "(border: value +- SE) | held-out FC; break-up | J (max 1) | order |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    optima = []
+    for path in files(out, "topological_ga"):
+        d = json.loads(path.read_text())
+        for r in [*d["runs"], *d["baselines"]]:
+            h = r["heldout"]
+            best = r["best_search_gamma"]
+            lines.append(
+                f"| {path.name} | {r['optimizer']} | {r['seed']} | {r['episodes']} | "
+                + (f"{best:.3f}" if best is not None else "none feasible")
+                + " | "
+                + (
+                    "; ".join(
+                        f"{b}: {_g(v['gamma'], v['gamma_sem'])}" for b, v in h["borders"].items()
+                    )
+                    if h
+                    else "-"
+                )
+                + " | "
+                + (f"{_pct(h['fc'])}; {_pct(h['breakup_rate'])} ({h['trials']})" if h else "-")
+                + " | "
+                + (str(tuple(round(v, 3) for v in r["J"])) if r["J"] else "-")
+                + f" | {r.get('weight_order', '-')} |"
+            )
+        if d.get("best"):
+            optima.append((path, d))
+    text = "\n".join(lines) + "\n"
+    for path, d in optima:
+        t, m = d["best"], d["metric_optimum"]
+        text += (
+            f"\nOptimum of {path.name} (GA seed {t['seed']}, J = "
+            f"{tuple(round(v, 3) for v in t['J'])}, {t['weight_order']}) on {t['trials']} fresh "
+            f"trials: FC {_pct(t['fc'], t['fc_ci95'])}, breaking-up "
+            f"{_pct(t['breakup_rate'], t['breakup_ci95'])}, R^3(n) monotone "
+            f"{t['r3_monotone_increasing']}, Gamma(r) at half its maximum at "
+            f"{t['structure']['r_half_Gamma_max']:.2f} m (metric optimum, {m['trials']} trials: "
+            f"{m['structure']['r_half_Gamma_max']:.2f} m).\n\n"
+            "| border | gamma(1) | gamma(6) | gamma(10) | gamma(25) | ranks > 1/3 | ranks < 1/3 |\n"
+            "|---|---|---|---|---|---|---|\n"
+        )
+        for lbl, c in (("topological", t), ("metric optimum", m)):
+            for b, v in c["borders"].items():
+                g, e = v["gamma"], v["gamma_sem"]
+                cells = [_g(g[k - 1], e[k - 1]) if k <= len(g) else "-" for k in (1, 6, 10, 25)]
+                text += (
+                    f"| {lbl}, {b} | "
+                    + " | ".join(cells)
+                    + f" | {_ranks(v['ranks_above_isotropic'])}"
+                    f" | {_ranks(v['ranks_below_isotropic'])} |\n"
+                )
+    return text
 
 
 if __name__ == "__main__":

@@ -262,13 +262,17 @@ def test_report_update_rewrites_only_the_marked_tables(out: Path, tmp_path: Path
     doc = tmp_path / "doc.md"
     doc.write_text(
         "intro\n<!-- results-table:begin -->\nold\n<!-- results-table:end -->\nmiddle\n"
-        "<!-- timings:begin -->\nold\n<!-- timings:end -->\nend\n"
+        "<!-- timings:begin -->\nold\n<!-- timings:end -->\n"
+        "<!-- readings-table:begin -->\nold\n<!-- readings-table:end -->\n"
+        "<!-- topological-ga:begin -->\nold\n<!-- topological-ga:end -->\nend\n"
     )
     report.update(doc, out)
     text = doc.read_text()
     assert "old" not in text and text.startswith("intro\n") and text.endswith("end\n")
     assert "| quantity | paper | ours |" in text and "Aspect ratio" in text
     assert "| table3 |" in text and "| sum |" in text
+    assert "| quantity | paper | SPEC reading | paper reading | verdict |" in text
+    assert "| topological_ga.json | ga | 0 |" in text
     report.update(doc, out)  # idempotent
     assert doc.read_text() == text
     with pytest.raises(ValueError, match="markers"):
