@@ -35,13 +35,19 @@ class Interval:
         X: (B, N, 3) positions in m at the end of the interval.
         V: (B, N, 3) velocities in m per frame at the end of the interval.
         gamma: (B, n_max) gamma_t(n), n = 1..n_max, at the end; NaN where dropped.
-        collided: (B,) some frame of the interval had a pair closer than BL.
-        broke_up: (B,) some frame had an agent farther than R_break from the centre.
-        collision_frame: (B,) first such frame counted from the interval's start
-            (1..n_frames), -1 where none.
+        collided: (B,) a collision was found (SPEC section 5): with
+            `event_check="every-frame"` some frame of the interval had a pair
+            closer than BL; with "samples" the interval's last frame had.
+        broke_up: (B,) likewise, an agent farther than R_break from the centre.
+        collision_frame: (B,) the frame of the collision counted from the
+            interval's start (1..n_frames): the first such frame ("every-frame")
+            or the last frame ("samples"); -1 where none.
         breakup_frame: (B,) likewise for breaking-up.
-        min_nn: (B,) smallest nearest-neighbour distance in m over the interval.
-        radius: (B,) largest flock radius in m over the interval.
+        min_nn: (B,) smallest nearest-neighbour distance in m over all the
+            interval's frames (whatever `event_check` is: a measurement, not the event).
+        radius: (B,) largest flock radius in m over all the interval's frames.
+        measured: Everything measured on the final state in the same compiled
+            call as gamma (`flock_env.measures.Snapshot`; gamma is its gamma).
     """
 
     X: Array
@@ -53,6 +59,16 @@ class Interval:
     breakup_frame: npt.NDArray[np.int64]
     min_nn: Array
     radius: Array
+    measured: measures.Snapshot
+
+
+DEFAULT_N_MAX: int = 10
+"""gamma_t(n) is measured for n = 1..10 by default (fewer if the flock has fewer others)."""
+
+
+def default_n_max(n_agents: int) -> int:
+    """min(DEFAULT_N_MAX, N - 1): the default largest rank, possible for every N >= 2."""
+    return min(DEFAULT_N_MAX, n_agents - 1)
 
 
 def _first_true(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
@@ -69,10 +85,18 @@ def advance_interval(
     r0: npt.ArrayLike | None = None,
     *,
     n_frames: int | None = None,
-    n_max: int = 10,
+    n_max: int | None = None,
     border: str = "none",
+    n_neighbours: int = 0,
+    count_radius: float | None = None,
 ) -> Interval:
     """Simulate one interval of B flocks and measure its end.
+
+    The events (SPEC section 5) are judged here and nowhere else, by the rule
+    `params.event_check`: "every-frame" (the default) looks at the state after
+    every frame of the interval; "samples" (the paper's reading, issue 17) only
+    at the state after its last frame, the gamma sample time, so a pair that
+    comes closer than BL and separates again within the interval is not counted.
 
     Args:
         X: (B, N, 3) positions in m.
@@ -81,27 +105,44 @@ def advance_interval(
         params: The model's parameters.
         r0: (B, N) separation radius base in m; topological model only.
         n_frames: Frames in the interval; default `params.sample_every`.
-        n_max: Largest neighbour rank n of gamma_t(n).
-        border: Border method of gamma: "none", "sphere" or "hanisch".
+        n_max: Largest neighbour rank n of gamma_t(n); None means
+            min(DEFAULT_N_MAX, N - 1).
+        border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
+        n_neighbours: Neighbour distances and indices per agent to measure on
+            the final state as well (the per-agent features; 0 for none).
+        count_radius: If given (m), also count each agent's others closer than
+            it (see `flock_env.measures.snapshot`).
 
     Returns:
         The Interval.
     """
     frames = params.sample_every if n_frames is None else n_frames
+    n_max = default_n_max(params.n_agents) if n_max is None else n_max
     run = simulate(X, V, J, params, frames, r0=r0)
-    coll = run.min_nn < params.body_length  # SPEC section 5: collision
-    brk = run.radius > params.break_radius  # SPEC section 5: breaking-up
-    gamma = measures.gamma_profile(run.X, run.V, n_max=n_max, border=border)
+    min_nn, radius = run.min_nn, run.radius  # (B, frames), the state after each frame
+    if params.event_check == "samples":
+        # Only the sample time counts: blank every frame but the last.
+        min_nn, radius = min_nn.copy(), radius.copy()
+        min_nn[:, :-1] = np.inf
+        radius[:, :-1] = 0.0
+    coll = min_nn < params.body_length  # SPEC section 5: collision
+    brk = radius > params.break_radius  # SPEC section 5: breaking-up
+    # The state comes from the kernel (checked, contiguous, finite): no re-check.
+    measured = measures.snapshot(
+        run.X, run.V, n_max, border, n_neighbours=n_neighbours, count_radius=count_radius,
+        check=False,
+    )  # fmt: skip
     return Interval(
         X=run.X,
         V=run.V,
-        gamma=gamma,
+        gamma=measured.gamma,
         collided=coll.any(axis=1),
         broke_up=brk.any(axis=1),
         collision_frame=_first_true(coll),
         breakup_frame=_first_true(brk),
         min_nn=run.min_nn.min(axis=1),
         radius=run.radius.max(axis=1),
+        measured=measured,
     )
 
 
@@ -117,7 +158,9 @@ class Observation:
         collided: (B,) at least one collision during the observation.
         broke_up: (B,) at least one breaking-up during the observation.
         collision_frame: (B,) first colliding frame counted from the start of the
-            observation (1..T*sample_every), -1 where none.
+            observation (1..T*sample_every), -1 where none; with
+            `event_check="samples"` always the last frame of an interval, a
+            multiple of sample_every.
         breakup_frame: (B,) likewise for breaking-up.
         min_nn: (B,) smallest nearest-neighbour distance in m during the observation.
         X: (B, N, 3) final positions in m.
@@ -143,7 +186,7 @@ def run_observation(
     seed_or_rng: int | np.random.Generator | None,
     *,
     heading: npt.ArrayLike | None = None,
-    n_max: int = 10,
+    n_max: int | None = None,
     border: str = "none",
     state: tuple[Array, ...] | None = None,
 ) -> Observation:
@@ -155,8 +198,9 @@ def run_observation(
         n_flocks: B.
         seed_or_rng: Seed or generator of the initial states (ignored with `state`).
         heading: Fixed initial heading, (3,) or (B, 3); None draws one per flock.
-        n_max: Largest neighbour rank n of gamma_t(n).
-        border: Border method of gamma: "none", "sphere" or "hanisch".
+        n_max: Largest neighbour rank n of gamma_t(n); None means
+            min(DEFAULT_N_MAX, N - 1).
+        border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
         state: A given initial state (X, V) or (X, V, r0) instead of drawing one.
 
     Returns:
@@ -175,6 +219,7 @@ def run_observation(
         run = simulate(X, V, Jb, params, params.warmup_frames, r0=r0)
         X, V = run.X, run.V
     T, every = params.n_samples, params.sample_every
+    n_max = default_n_max(params.n_agents) if n_max is None else n_max
     gamma_t = np.empty((B, T, n_max))
     collision = np.full(B, -1, dtype=np.int64)
     breakup = np.full(B, -1, dtype=np.int64)
