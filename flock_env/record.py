@@ -408,7 +408,8 @@ class EpisodeRecorder:
     def recording(self) -> Recording:
         """The Recording of the intervals flown so far.
 
-        Before the first interval it holds only the initial state as frame 0,
+        Before the first interval it holds only the initial state (before any
+        warm-up) as frame 0,
         with no weights and no gamma samples (J shaped (0, B, K), gamma (0, B, n_max)).
         """
         B = self._X.shape[0]
