@@ -225,7 +225,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     const Y = arr(b, "Y").subarray(i * ND * 3, (i + 1) * ND * 3);
     const H = arr(b, "H").subarray(i * ND * 3, (i + 1) * ND * 3);
     const x = new Array(ND), y = new Array(ND), z = new Array(ND);
-    const hx = [], hy = [], hz = [], L = 0.1 * BOX;
+    const hx = [], hy = [], hz = [], L = 0.5 * META.R0;  // half the separation radius: shorter than the spacing
     for (let a = 0; a < ND; a++) {
       x[a] = Y[3 * a]; y[a] = Y[3 * a + 1]; z[a] = Y[3 * a + 2];
       hx.push(x[a], x[a] + L * H[3 * a], null);
@@ -408,7 +408,7 @@ PAGE_TEMPLATE = r"""<!DOCTYPE html>
     `Recorded every ${every} frame(s) (${(every / FR * 1000).toFixed(1)} ms) at ${FR} Hz; ` +
     `gamma sampled every ${META.sample_every} frames, border "${META.border}". ` +
     `Drawn: ${ND} of ${META.n_agents} agents` +
-    (META.subsample > 1 ? ` (every ${META.subsample}th agent plus those in events); ` : "; ") +
+    (META.subsample > 1 ? ` (every k-th agent, k = ${META.subsample}, plus those in events); ` : "; ") +
     `measurements use all agents. Without zoom the box is 1.15 x the flock's largest radius (at most ` +
     `1.1 R_break, R_break = ${META.break_radius.toFixed(2)} m): agents leaving it have broken up. ` +
     `Agents in an event are circled at the first recorded frame at or after it. plotly.js ${META.plotly_version}.`;

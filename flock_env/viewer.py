@@ -11,7 +11,7 @@ same way, as float32 arrays.
 What the page shows (see `flock_env/_viewer_page.py` for the script):
     * the agents of one flock in 3D, relative to its centre of mass (the camera
       follows the centre of mass; the box is +-R_break, as in the rgb_array
-      view), each with a short line along its heading, coloured by speed (m/s),
+      view), each with a line of R0 / 2 along its heading, coloured by speed (m/s),
       the distance to its n-th nearest neighbour (m) or its weights J_k;
     * the flock's frame: the mean heading Vhat (red arrow) and the axis W of
       gamma_t(n) (green, the eigenvector of M's smallest eigenvalue,
@@ -259,6 +259,7 @@ def page_html(
         "steps": int(rec.J.shape[0]),
         "break_radius": p.break_radius,
         "body_length": p.body_length,
+        "R0": p.R0,
         "border": rec.border,
         "events": [
             {"kind": e.kind, "flock": e.flock, "frame": e.frame, "agents": list(e.agents)}
