@@ -135,7 +135,8 @@ def test_budget_aware_defaults() -> None:
     cfg = cmp.CompareConfig(optimizers=("sa", "random", "ga", "x:sa"), seeds=(0,),
                             env_id="Flock-Metric-v0", budget_episodes=800, trials=8,
                             hyperparameters={"x": {"n_chains": 4}})  # fmt: skip
-    assert cfg.run_hyperparameters("sa") == {"n_steps": 12}  # 800 // (8 chains x 8 trials)
+    # ceil(800 / (8 chains x 8 trials)); the driver trims the 13th step to the budget.
+    assert cfg.run_hyperparameters("sa") == {"n_steps": 13}
     assert cfg.run_hyperparameters("x") == {"n_chains": 4, "n_steps": 25}
     assert cfg.run_hyperparameters("random") == {"batch_size": cmp.RANDOM_BATCH}
     assert cfg.run_hyperparameters("ga") == {}
@@ -179,3 +180,37 @@ def test_rl_rows_are_placed_in_the_budget_currency() -> None:
     assert cmp._policy_episodes(rows, eps * 3, spent=4).tolist() == (eps * 3).tolist()
     ask_tell = [SimpleNamespace(phase="init")] * 3
     assert cmp._policy_episodes(ask_tell, np.array([8, 16, 24]), 24).tolist() == [8, 16, 24]
+
+
+def test_ray_address_is_checked_before_any_run(tmp_path: Path, capsys) -> None:
+    argv = ["--optimizers", "random", "--out", str(tmp_path / "x"), "--budget-episodes", "8",
+            "--quiet", "--ray-address", "127.0.0.1:6379"]  # fmt: skip
+    assert cmp.main(argv) == 2
+    assert "--ray-address needs --backend ray" in capsys.readouterr().err
+    pytest.importorskip("ray")
+    assert cmp.main([*argv[:-1], "127.0.0.1:1", "--backend", "ray"]) == 2
+    assert "cannot reach a Ray cluster" in capsys.readouterr().err
+    assert not (tmp_path / "x" / "runs").exists()
+
+
+@pytest.mark.parametrize("budget", [16, 48])
+def test_every_optimizer_spends_95_to_100_percent_and_compare_reports_it(
+    tmp_path: Path, budget: int
+) -> None:
+    argv = ["--optimizers", "ga,cmaes,sa,random", "--out", str(tmp_path), "--seeds", "1",
+            "--budget-episodes", str(budget), "--trials", "2", "--heldout-trials", "3",
+            "--quiet", *TINY]  # fmt: skip
+    assert cmp.main(argv) == 0
+    per_run = _read_csv(tmp_path / "per_run.csv")
+    assert sorted(r["optimizer"] for r in per_run) == ["cmaes", "ga", "random", "sa"]
+    for r in per_run:
+        assert 0.95 * budget <= int(r["episodes"]) <= budget, r
+        assert r["heldout_episodes"] == "3"
+        result = json.loads(
+            (tmp_path / "runs" / r["optimizer"] / "seed0" / "result.json").read_text()
+        )
+        assert result["episodes"] == int(r["episodes"])
+        rows = _read_csv(tmp_path / "runs" / r["optimizer"] / "seed0" / "history.csv")
+        assert sum(int(h["trials"]) for h in rows if h["stage"] == "search") == int(r["episodes"])
+    md = (tmp_path / "summary.md").read_text()
+    assert "episodes spent [min, max]" in md and "Columns." in md

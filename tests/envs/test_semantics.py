@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -10,6 +11,7 @@ import pytest
 
 import flock_env  # noqa: F401  (registers the ids)
 from flock_env import measures
+from flock_env.dynamics import simulate
 from flock_env.envs import FlockEnv
 from flock_env.observation import run_observation
 from flock_env.params import MetricParams, TopologicalParams
@@ -241,19 +243,20 @@ def test_reward_n_and_border_choose_the_measurement() -> None:
 
 def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch) -> None:
     """A NaN sample gets the mean of the episode's earlier valid samples (1/3 if none)."""
-    real = measures.gamma_profile
+    real = measures.snapshot
     drop_at = {1, 3, 4}  # step numbers whose gamma_t(1) is dropped
     calls = {"n": -1}  # the reset's measurement is call 0
 
-    def fake(X: np.ndarray, V: np.ndarray, n_max: int = 10, border: str = "none") -> np.ndarray:
-        out = real(X, V, n_max, border)
+    def fake(*args: Any, **kwargs: Any) -> measures.Snapshot:
+        out = real(*args, **kwargs)
         calls["n"] += 1
         if calls["n"] in drop_at:
-            out = out.copy()
-            out[..., 0] = np.nan
+            g = out.gamma.copy()
+            g[..., 0] = np.nan
+            out = dataclasses.replace(out, gamma=g)
         return out
 
-    monkeypatch.setattr(measures, "gamma_profile", fake)
+    monkeypatch.setattr(measures, "snapshot", fake)
     env = gym.make("Flock-Metric-v0")
     obs, _ = env.reset(seed=0)
     rewards, raw = [], []
@@ -268,3 +271,128 @@ def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch)
     assert rewards[0] == pytest.approx(1.0 / 3.0)  # no valid sample yet
     assert rewards[2] == pytest.approx(raw[1])  # the mean of the one valid sample
     assert rewards[3] == pytest.approx(raw[1])
+
+
+@pytest.mark.parametrize("env_id", ["Flock-Metric-v0", "Flock-Metric-PerAgent-v0"])
+@pytest.mark.parametrize("n_agents", [2, 3])
+def test_small_flocks_work_with_the_default_n_max(env_id: str, n_agents: int) -> None:
+    # n_max defaults to min(10, N - 1): no argument the user did not set can fail.
+    env = gym.make(env_id, n_agents=n_agents, check_collision=False, check_breakup=False)
+    obs, info = env.reset(seed=1)
+    assert info["gamma"].shape == (n_agents - 1,)
+    for _ in range(3):
+        obs, reward, _, _, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+    if n_agents == 2:  # 2 directions < 3: every sample dropped, shown and rewarded 1/3
+        assert reward == pytest.approx(1.0 / 3.0) and info["dropped"][0] == 3
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
+                       n_agents=n_agents)  # fmt: skip
+    vec.reset(seed=0)
+    vec.step(vec.action_space.sample())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (
+            {"n_agents": 2, "n_max": 10},
+            r"n_max = 10 needs n_agents >= 11, got n_agents = 2; "
+            r"pass n_max <= 1",
+        ),
+        ({"n_agents": 3, "reward_n": 3}, r"reward_n = 3 needs n_agents >= 4.*reward_n <= 2"),
+    ],
+)
+def test_a_rank_too_large_for_the_flock_names_n_agents(kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        gym.make("Flock-Metric-v0", **kwargs)
+
+
+def test_topological_flock_smaller_than_the_default_n_c_names_n_agents() -> None:
+    with pytest.raises(ValueError, match=r"n_agents = 4 is too small .* n_c = 6 .* pass n_c <= 3"):
+        gym.make("Flock-Topological-v0", n_agents=4)
+    env = gym.make("Flock-Topological-v0", n_agents=4, n_c=3)
+    env.reset(seed=0)
+    assert np.isfinite(env.step(env.action_space.sample())[1])
+
+
+@pytest.mark.parametrize("reading", ["spec", "paper"])
+def test_episode_end_follows_the_event_check_of_the_reading(reading: str) -> None:
+    # Crowded weights collide within a few steps; each step's termination is
+    # the reading's event test on the frames flown from the step's start state.
+    env = gym.make("Flock-Metric-v0", reading=reading, n_agents=40, check_breakup=False)
+    base = env.unwrapped
+    assert base.params.event_check == ("samples" if reading == "paper" else "every-frame")
+    env.reset(seed=3)
+    for _ in range(40):
+        X, V = base.positions[None], base.velocities[None]
+        run = simulate(X, V, CROWDED[None], base.params, base.params.sample_every)
+        contact = run.min_nn[0] < base.params.body_length
+        expected = contact[-1] if reading == "paper" else contact.any()
+        _, _, terminated, truncated, info = env.step(CROWDED)
+        assert terminated == expected == info["collided"]
+        if terminated or truncated:
+            break
+    assert terminated
+
+
+@pytest.mark.parametrize("env_id", ["Flock-Metric-PerAgent-v0", "Flock-Topological-PerAgent-v0"])
+def test_large_flocks_step_without_n_by_n_matrices(env_id: str) -> None:
+    # 5,000 agents: one N x N float64 matrix would be 200 MB. The step (one
+    # frame here) and its features must stay far below that in numpy memory.
+    import tracemalloc
+
+    small = gym.make(env_id, n_agents=20, sample_every=1)  # compile first
+    small.reset(seed=0)
+    small.step(small.action_space.sample())
+    env = gym.make(env_id, n_agents=5000, sample_every=1, n_samples=2)
+    env.reset(seed=0)
+    action = np.full(env.action_space.shape, 0.5, dtype=np.float32)
+    tracemalloc.start()
+    obs, reward, _, _, _ = env.step(action)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert obs.shape[0] == 5000 and env.observation_space.contains(obs) and np.isfinite(reward)
+    assert peak < 20e6, f"peak numpy memory of a step {peak / 1e6:.0f} MB"
+
+
+@pytest.mark.parametrize(
+    "env_id", ["Flock-Metric-v0", "Flock-Metric-PerAgent-v0", "Flock-Topological-PerAgent-v0"]
+)
+def test_observation_equals_a_plain_numpy_recomputation(env_id: str) -> None:
+    # The features come from the step's one compiled measurement; recompute them
+    # here from the state with numpy and the reference gamma (tests/gamma_reference.py).
+    from tests import gamma_reference as ref
+
+    env = gym.make(env_id, n_agents=40)
+    base = env.unwrapped
+    p = base.params
+    env.reset(seed=4)
+    action = np.full(env.action_space.shape, 0.6, dtype=np.float32)
+    for _ in range(3):
+        obs, *_ = env.step(action)
+    X, V = base.positions, base.velocities
+    d = np.linalg.norm(X[:, None] - X[None], axis=-1)
+    others = d + np.diag(np.full(len(X), np.inf))
+    nn = np.sort(others, axis=-1)
+    speed = np.linalg.norm(V, axis=-1) * p.frame_rate / p.speed
+    if not base.settings.per_agent:
+        g = ref.gamma(X[None], V[None], list(range(1, 7)))[0]
+        polar = np.linalg.norm(ref.unit(V).mean(axis=0))
+        radius = np.linalg.norm(X - X.mean(axis=0), axis=-1).max()
+        want = np.concatenate([g, [polar, nn[:, 0].min() / p.body_length,
+                               nn[:, 0].mean() / p.body_length, radius / p.break_radius,
+                               speed.mean(), 3 / p.n_samples], action])  # fmt: skip
+        np.testing.assert_allclose(obs, want.astype(np.float32), rtol=1e-6, atol=1e-7)
+        return
+    np.testing.assert_allclose(obs[:, 3:9], nn[:, :6] / p.R0, rtol=1e-6)
+    if isinstance(p, MetricParams):
+        count = ((d < p.R).sum(axis=-1) - 1) / (p.n_agents - 1)
+    else:
+        inside = nn[:, : p.n_c] < np.abs(base.r0)[:, None] * np.arange(1, p.n_c + 1) ** (1 / 3)
+        count = inside.sum(axis=-1) / p.n_c
+    np.testing.assert_allclose(obs[:, 9], count, rtol=1e-6)
+    np.testing.assert_allclose(obs[:, 10], speed, rtol=1e-6)
+    j1 = np.argmin(others, axis=-1)
+    u = ref.unit(X[j1] - X)
+    h = ref.unit(V.mean(axis=0))
+    np.testing.assert_allclose(obs[:, 11], u @ h, atol=1e-6)  # heading component
