@@ -82,7 +82,9 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     seed gives the same value). A dropped sample (M irregular, SPEC section 6; the
     paper drops it from the mean) is rewarded with the mean of the episode's
     earlier valid samples (1/3 if none), so the mean reward stays as close as
-    possible to the paper's gamma, and counted in info["dropped"].
+    possible to the paper's gamma, and counted in info["dropped"]. (A flock of
+    N = 2 has only 2 neighbour directions, fewer than the 3 a regular M needs:
+    every sample is dropped and rewarded 1/3.)
     A terminated step is rewarded `termination_reward` instead, by default
     -T = -80: a terminated episode then returns at most (k - 1) - 80 < 0 after k
     steps, below every completed episode (whose return is in [0, 80]).
@@ -90,7 +92,9 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     ## Starting State
 
     Positions uniform in a ball of volume N / rho with no pair closer than the wing
-    span WS; one common heading, uniform on the sphere or `options["heading"]`;
+    span WS (`initial_spacing="hard-core"`; "uniform", set by the metric
+    `reading="paper"`, drops the hard core, so a pair may start closer than BL);
+    one common heading, uniform on the sphere or `options["heading"]`;
     speeds Gaussian(V', (V' - 1) / 3) m/s, kept > 0; topological r0_i drawn from
     Gaussian(R0, r0_std) (SPEC section 4, `flock_env.dynamics.initial_state`).
     If `warmup_frames` > 0 the first step first flies that many unobserved frames
@@ -100,8 +104,11 @@ class FlockEnv(gym.Env[ObsType, ActType]):
 
     Terminated when, in some frame of the step, a collision happened (some pair
     closer than BL = 0.2 m; `check_collision`) or the flock broke up (some agent
-    farther than R_break from the centre of mass; `check_breakup`). Truncated after
-    T = 80 steps (the env's own clock, and `max_episode_steps=80` of the registry).
+    farther than R_break from the centre of mass; `check_breakup`). With
+    `event_check="samples"` (the paper's reading, `reading="paper"`) both are
+    judged only from the state at the end of the step, the gamma sample time
+    (`flock_env.observation.advance_interval`). Truncated after T = 80 steps (the
+    env's own clock, and `max_episode_steps=80` of the registry).
 
     ## Arguments
 
@@ -109,7 +116,11 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     ids) with:
 
     - `reward_n=1`: rank n of the reward gamma_t(n).
-    - `n_max=10`: info["gamma"] holds gamma_t(n) for n = 1..n_max.
+    - `n_max=None`: info["gamma"] holds gamma_t(n) for n = 1..n_max; None means
+      min(10, N - 1), so small flocks (n_agents = 2 or 3) need no other
+      argument. An explicit n_max or reward_n above N - 1 raises ValueError
+      naming n_agents; so does, topological, n_agents <= n_c when n_c is the
+      default ("n_agents = 4 is too small for ... n_c = 6 ...; pass n_c <= 3").
     - `border="none"`: "none", "sphere" or "hanisch" (SPEC section 6).
     - `check_collision=True`, `check_breakup=True`: which events terminate.
     - `termination_reward=None`: reward of a terminated step; None is -n_samples.
@@ -118,13 +129,20 @@ class FlockEnv(gym.Env[ObsType, ActType]):
     - `params=None`: a full MetricParams / TopologicalParams.
     - any model parameter, overriding it: n_agents, body_length, wing_span, R0,
       speed, density, eta, frame_rate, speed_variance, breakup_radius,
-      heading_noise, warmup_frames, sample_every, n_samples; metric R_over_R0;
-      topological n_c, r0_std, nearest_separation. An unknown keyword raises TypeError.
+      heading_noise, warmup_frames, sample_every, n_samples, initial_spacing,
+      event_check; metric R_over_R0 and reading ("spec" or "paper": uniform
+      starts and sample-time events); topological n_c, r0_std,
+      nearest_separation, speed_rule, separation and reading ("faithful" or
+      "collision-free"). A reading is a preset of the fields it controls; a field
+      given explicitly wins (`flock_env.params`, docs/MODEL.md "Readings"). An
+      unknown keyword raises TypeError.
     - `model` ("metric"/"topological") and `per_agent` are fixed by the id.
 
     info: "gamma" (n_max,) float64 (filled like the reward, never NaN),
-    "collided" and "broke_up" (bool, during the step), "min_nn_distance" (min over
-    the step's frames, m), "flock_radius" (max over the step's frames, m),
+    "collided" and "broke_up" (bool, during the step, by the event-check rule),
+    "min_nn_distance" (min over all the step's frames, m), "flock_radius" (max over
+    all the step's frames, m; with event_check="every-frame", collided iff
+    min_nn_distance < BL and broke_up iff flock_radius > R_break),
     "polarization", "dropped" ((n_max,) int64, dropped samples in the episode).
 
     ## Version History
@@ -143,7 +161,7 @@ class FlockEnv(gym.Env[ObsType, ActType]):
         *,
         per_agent: bool = False,
         reward_n: int = 1,
-        n_max: int = 10,
+        n_max: int | None = None,
         border: str = "none",
         check_collision: bool = True,
         check_breakup: bool = True,
