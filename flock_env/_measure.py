@@ -12,9 +12,9 @@ Interface arrays are float64 and C-contiguous:
     X, V  (B, N, 3)  positions in m, velocities in any unit
     orders (m,) int64 neighbour ranks n >= 1 of gamma_t(n), any order, repeats allowed
 
-Neighbour search: below GRID_FROM_N agents, for each agent the squared
-distances to all others are computed row by row (no N x N matrix) and the k
-nearest kept in a sorted insertion buffer; from GRID_FROM_N agents on, the
+Neighbour search: below GRID_FROM_N agents, all pairs without an N x N
+matrix: one pass over the agents j, each entering every agent's sorted list of
+k by a vectorised compare-exchange chain; from GRID_FROM_N agents on, the
 cell-list k-NN of `flock_env._grid` (exact, the same neighbours in the same
 order) and a cell-list count within R. Either way ties are broken by the lower
 index (the order of a stable sort of (distance, index)). A rank that has no
@@ -161,32 +161,6 @@ def _sphere_mask(x: np.ndarray, out: np.ndarray) -> int:
     return count
 
 
-@njit(inline="always")
-def _select(row: np.ndarray, i: int, k: int, member: np.ndarray, only_members: bool,
-            bd: np.ndarray, bi: np.ndarray) -> None:  # fmt: skip
-    """The k smallest row[j], j != i (and member[j] if only_members), into bd[:k], bi[:k].
-
-    Candidates are scanned in increasing j against the current k-th smallest
-    and inserted by shifting; an equal distance goes after the ones already
-    there, so ties keep the lower index first. Unfilled ranks keep inf and -1.
-    """
-    for q in range(k):
-        bd[q] = np.inf
-        bi[q] = -1
-    last = np.inf
-    for j in range(row.shape[0]):
-        d2 = row[j]
-        if d2 < last and j != i and (not only_members or member[j]):
-            p = k - 1
-            while p > 0 and bd[p - 1] > d2:
-                bd[p] = bd[p - 1]
-                bi[p] = bi[p - 1]
-                p -= 1
-            bd[p] = d2
-            bi[p] = j
-            last = bd[k - 1]
-
-
 @njit(cache=True)
 def _gamma_of_m(
     m: np.ndarray, count: int, vx: float, vy: float, vz: float, axis: np.ndarray
@@ -236,15 +210,21 @@ def _neighbours(
     nb_i: np.ndarray,
     count_R: np.ndarray,
 ) -> None:
-    """The k nearest others (squared distances nb_d2, indices nb_i, (N, k)) of the agents rows.
+    """The k nearest others (squared distances nb_d2, indices nb_i, (N, k)) of every agent.
 
     With only_members, both the agents searched for and those searched among
-    are the members (sphere_only). If R > 0, count_R[i] = the other agents
-    closer than R (m). Row by row over all pairs: O(N^2) time, O(N) scratch.
+    are the members (sphere_only; the rows of the others are not used). If
+    R > 0, count_R[i] = the other agents closer than R (m). All pairs: O(N^2)
+    time, O(k N) scratch. rows is accepted for the signature of `_search`.
+
+    One pass over j; for each j the loop over all agents i is branch-free and
+    vectorises: j enters every agent's sorted list (topd, topj (k, N)) by a
+    chain of k compare-exchanges in the order (distance, index), so that among
+    equal distances the lower index comes first, as with a stable sort (the
+    selection of `flock_env._kernels`' topological frame, here for any k).
     """
     N = x.shape[0]
-    row = np.empty(N)
-    # Coordinates as three contiguous rows, so that the distance loop is SIMD code.
+    # Coordinates as three contiguous rows, so that the loops over i are SIMD code.
     xs = np.empty(N)
     ys = np.empty(N)
     zs = np.empty(N)
@@ -252,24 +232,47 @@ def _neighbours(
         xs[j] = x[j, 0]
         ys[j] = x[j, 1]
         zs[j] = x[j, 2]
-    for i in range(N):
-        if not rows[i]:
+    kk = max(k, 1)
+    topd = np.full((kk, N), np.inf)
+    topj = np.full((kk, N), -1.0)
+    dcur = np.empty(N)
+    ccur = np.empty(N)
+    if R > 0.0:
+        for i in range(N):
+            count_R[i] = -1  # i itself (distance 0 < R) is counted below
+    for j in range(N):
+        if only_members and not member[j]:
             continue
-        xi = xs[i]
-        yi = ys[i]
-        zi = zs[i]
-        for j in range(N):
-            dx = xs[j] - xi
-            dy = ys[j] - yi
-            dz = zs[j] - zi
-            row[j] = dx * dx + dy * dy + dz * dz
-        if R > 0.0:
-            c = 0
-            for j in range(N):
-                c += math.sqrt(row[j]) < R
-            count_R[i] = c - 1  # i itself (distance 0 < R) excluded
-        if k > 0:
-            _select(row, i, k, member, only_members, nb_d2[i], nb_i[i])
+        xj = xs[j]
+        yj = ys[j]
+        zj = zs[j]
+        fj = float(j)
+        for i in range(N):
+            dx = xs[i] - xj
+            dy = ys[i] - yj
+            dz = zs[i] - zj
+            d = dx * dx + dy * dy + dz * dz
+            if R > 0.0:
+                count_R[i] += math.sqrt(d) < R
+            dcur[i] = np.inf if i == j else d
+            ccur[i] = fj
+        for q in range(k):
+            tk = topd[q]
+            jk = topj[q]
+            for i in range(N):
+                t = tk[i]
+                tj = jk[i]
+                d = dcur[i]
+                c = ccur[i]
+                less = (d < t) | ((d == t) & (c < tj))
+                tk[i] = d if less else t
+                jk[i] = c if less else tj
+                dcur[i] = t if less else d
+                ccur[i] = tj if less else c
+    for i in range(N):
+        for q in range(k):
+            nb_d2[i, q] = topd[q, i]
+            nb_i[i, q] = int(topj[q, i])
 
 
 GRID_FROM_N: int = 1000
