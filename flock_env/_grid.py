@@ -34,8 +34,9 @@ from numba import njit, prange
 #: Near the measured crossing point of the two (docs/MODEL.md, "Kernels").
 GRID_MIN_N = 400
 
-#: Mean number of agents per cell the k-NN grid aims at, per 6 neighbours.
-_KNN_PER_CELL = 1.0
+#: Agents per cell of the k-NN grid, per 6 neighbours, counted over the bounding box
+#: (about twice as many inside a ball-shaped flock); measured best of 0.35-10.
+_KNN_PER_CELL = 0.6
 #: At most this many cells per agent (bounds the memory of sparse or elongated flocks).
 _CELLS_PER_AGENT = 4
 
@@ -147,24 +148,32 @@ def _free(v: float, c: int, s: int, n: int, o: float, h: float) -> tuple[float, 
 
 @njit(inline="always")
 def _insert(d: float, fj: float, k: int, topd: np.ndarray, topj: np.ndarray, ii: int) -> None:
-    """Insert (d, index fj) into the sorted column ii of topd, topj (k, M), by (d, j)."""
+    """Insert (d, index fj) into the sorted column ii of topd, topj (k, M), by (d, j).
+
+    A quick rejection, then a branch-free chain of compare-exchanges (the element
+    pushed down stays before its equals, as the order is by (distance, index)).
+    """
     if d > topd[k - 1, ii] or (d == topd[k - 1, ii] and fj > topj[k - 1, ii]):
         return
-    p = k - 1
-    while p > 0 and (topd[p - 1, ii] > d or (topd[p - 1, ii] == d and topj[p - 1, ii] > fj)):
-        topd[p, ii] = topd[p - 1, ii]
-        topj[p, ii] = topj[p - 1, ii]
-        p -= 1
-    topd[p, ii] = d
-    topj[p, ii] = fj
+    for p in range(k):
+        t = topd[p, ii]
+        tj = topj[p, ii]
+        less = (d < t) | ((d == t) & (fj < tj))
+        topd[p, ii] = d if less else t
+        topj[p, ii] = fj if less else tj
+        d = t if less else d
+        fj = tj if less else fj
 
 
 @njit(inline="always")
 def knn_one(
     i: int,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
+    xi: float,
+    yi: float,
+    zi: float,
+    qx: np.ndarray,
+    qy: np.ndarray,
+    qz: np.ndarray,
     geom: np.ndarray,
     start: np.ndarray,
     order: np.ndarray,
@@ -173,39 +182,43 @@ def knn_one(
     topj: np.ndarray,
     ii: int,
 ) -> None:
-    """The k nearest others of agent i, by expanding shells of cells (exact).
+    """The k nearest others of agent i at (xi, yi, zi) m, by expanding shells of cells.
 
-    x, y, z (N,) m; the grid of `build`; writes column ii of topd (k, M), the
-    squared distances in m^2 ascending, and topj (k, M), the indices as floats,
-    ordered by (distance, index).
+    qx, qy, qz (N,): the positions in m sorted by cell (qx[q] is agent order[q]),
+    so that each row of cells is one contiguous run. Exact. Writes column ii of
+    topd (k, M), the squared distances in m^2 ascending, and topj (k, M), the
+    indices as floats, ordered by (distance, index).
     """
-    N = x.shape[0]
+    N = qx.shape[0]
     for q in range(k):
         topd[q, ii] = np.inf
         topj[q, ii] = float(N)  # sorts after every real index
-    xi = x[i]
-    yi = y[i]
-    zi = z[i]
     h = geom[3]
     cx, cy, cz, nx, ny, nz = cell_coords(xi, yi, zi, geom)
     s = 0
     while True:
-        # The cells at Chebyshev distance exactly s from (cx, cy, cz).
+        # The cells at Chebyshev distance exactly s from (cx, cy, cz): whole rows
+        # where |gy - cy| or |gz - cz| is s, else the two end cells of the row.
         for gz in range(max(cz - s, 0), min(cz + s, nz - 1) + 1):
             for gy in range(max(cy - s, 0), min(cy + s, ny - 1) + 1):
+                base = nx * (gy + ny * gz)
                 full_row = s == 0 or abs(gz - cz) == s or abs(gy - cy) == s
-                step = 1 if full_row else 2 * s
-                for gx in range(cx - s, cx + s + 1, step):
-                    if gx < 0 or gx >= nx:
-                        continue
-                    c = gx + nx * (gy + ny * gz)
-                    for q in range(start[c], start[c + 1]):
+                for part in range(1 if full_row else 2):
+                    if full_row:
+                        g0 = max(cx - s, 0)
+                        g1 = min(cx + s, nx - 1)
+                    else:
+                        g0 = cx - s if part == 0 else cx + s
+                        g1 = g0
+                        if g0 < 0 or g0 >= nx:
+                            continue
+                    for q in range(start[base + g0], start[base + g1 + 1]):
                         j = order[q]
                         if j == i:
                             continue
-                        dx = x[j] - xi
-                        dy = y[j] - yi
-                        dz = z[j] - zi
+                        dx = qx[q] - xi
+                        dy = qy[q] - yi
+                        dz = qz[q] - zi
                         _insert(dx * dx + dy * dy + dz * dz, float(j), k, topd, topj, ii)
         # Every point outside the visited cube is farther than `free`.
         fx, ox = _free(xi, cx, s, nx, geom[0], h)
@@ -219,6 +232,13 @@ def knn_one(
         if free > 0.0 and topd[k - 1, ii] < free * free:
             break
         s += 1
+
+
+@njit(cache=True)
+def sort_by_cell(v: np.ndarray, order: np.ndarray, out: np.ndarray) -> None:
+    """out[q] = v[order[q]]: a per-agent array (N,) in the order of the cells."""
+    for q in range(order.shape[0]):
+        out[q] = v[order[q]]
 
 
 @njit(cache=True)
@@ -257,8 +277,14 @@ def knn_flock(P: np.ndarray, k: int, d2: np.ndarray, idx: np.ndarray, use_grid: 
         build(x, y, z, knn_cell_side(x, y, z, k), geom, start, order)
     else:
         build(x, y, z, np.inf, geom, start, order)  # one cell: all pairs
+    qx = np.empty(N)
+    qy = np.empty(N)
+    qz = np.empty(N)
+    sort_by_cell(x, order, qx)
+    sort_by_cell(y, order, qy)
+    sort_by_cell(z, order, qz)
     for i in range(N):
-        knn_one(i, x, y, z, geom, start, order, k, topd, topj, i)
+        knn_one(i, x[i], y[i], z[i], qx, qy, qz, geom, start, order, k, topd, topj, i)
         for q in range(k):
             d2[i, q] = topd[q, i]
             idx[i, q] = int(topj[q, i])
@@ -295,4 +321,4 @@ def knn(X: np.ndarray, k: int, use_grid: int = -1) -> tuple[np.ndarray, np.ndarr
     return np.sqrt(d2), idx
 
 
-__all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells"]
+__all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells", "sort_by_cell"]

@@ -315,7 +315,7 @@ def _frame_metric_pairs(
         nn_bits[b, i] = best
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _frame_metric_grid(
     S: np.ndarray,
     src: int,
@@ -340,8 +340,6 @@ def _frame_metric_grid(
     around agent i hold every j with r_ij < max(R, R0); the 3 cells of one x-row
     are one contiguous run of Q. nn[b, i] = the squared distance to the nearest
     other agent found in them (exact when it is below the cell side squared).
-    In strict IEEE order (the runs are short; reassociated sums would let the
-    optimiser change results from one calling context to another).
     """
     R = prm[P_R]
     bits = row.view(np.int64)
@@ -680,6 +678,7 @@ def _frame_topological(
     geom: np.ndarray,
     start: np.ndarray,
     order: np.ndarray,
+    Q: np.ndarray,
 ) -> None:
     """Topological agents lo..hi-1 of flock b; nn[b, i] = squared nn distance.
 
@@ -695,7 +694,10 @@ def _frame_topological(
     # (the n_c of the paper with the unrolled selection).
     if opt[O_GRID]:
         for i in range(lo, hi):
-            _grid.knn_one(i, x, y, z, geom, start, order, n_c, topd, topj, i - lo)
+            _grid.knn_one(
+                i, x[i], y[i], z[i], Q[0], Q[1], Q[2], geom, start, order, n_c, topd, topj,
+                i - lo,
+            )  # fmt: skip
     elif n_c == UNROLLED_NC:
         _select_unrolled(x, y, z, lo, hi, UNROLLED_NC, topd, topj)
     else:
@@ -734,7 +736,8 @@ def _prepare(
 
     Metric: cells of side max(R, R0) and the agents' state sorted by cell into
     Q[b] (7, N) (x, y, z, vx, vy, vz, |V|), pos[b, i] = agent i's place there.
-    Topological: cells for a k-NN search of n_c neighbours.
+    Topological: cells for a k-NN search of n_c neighbours, positions sorted by
+    cell into Q[b, :3].
     """
     _flock_stats(S, src, b, sp, com)
     if opt[O_GRID] == 0:
@@ -747,13 +750,14 @@ def _prepare(
     else:
         h = _grid.knn_cell_side(x, y, z, opt[O_NC])
     _grid.build(x, y, z, h, geom[b], start[b], order[b])
-    if opt[O_MODEL] == 0:
-        for q in range(x.shape[0]):
-            j = order[b, q]
-            for c in range(6):
-                Q[b, c, q] = S[src, c, b, j]
+    ncol = 7 if opt[O_MODEL] == 0 else 3
+    for q in range(x.shape[0]):
+        j = order[b, q]
+        for c in range(min(ncol, 6)):
+            Q[b, c, q] = S[src, c, b, j]
+        if ncol == 7:
             Q[b, 6, q] = sp[b, j]
-            pos[b, j] = q
+        pos[b, j] = q
 
 
 @njit(cache=True)
@@ -799,7 +803,7 @@ def _frame(
     else:
         _frame_topological(
             S, src, sp, com, J, r0, b, lo, hi, opt, prm, nn, rows[t], tops[t, 0], tops[t, 1],
-            cbrt, geom[b], start[b], order[b],
+            cbrt, geom[b], start[b], order[b], Q[b],
         )  # fmt: skip
 
 
@@ -830,6 +834,7 @@ def _last_min_nn(
     src: int,
     b: int,
     opt: np.ndarray,
+    rows: np.ndarray,
     tops: np.ndarray,
     t: int,
     geom: np.ndarray,
@@ -845,9 +850,16 @@ def _last_min_nn(
     _grid.build(x, y, z, _grid.knn_cell_side(x, y, z, 1), geom[b], start[b], order[b])
     topd = tops[t, 0]
     topj = tops[t, 1]
+    qs = rows[t]  # (2, N) scratch: two of the sorted coordinates
+    _grid.sort_by_cell(x, order[b], qs[0])
+    _grid.sort_by_cell(y, order[b], qs[1])
+    qz = np.empty(x.shape[0])
+    _grid.sort_by_cell(z, order[b], qz)
     best = np.inf
     for i in range(x.shape[0]):
-        _grid.knn_one(i, x, y, z, geom[b], start[b], order[b], 1, topd, topj, 0)
+        _grid.knn_one(
+            i, x[i], y[i], z[i], qs[0], qs[1], qz, geom[b], start[b], order[b], 1, topd, topj, 0
+        )
         best = min(best, topd[0, 0])
     return math.sqrt(best)
 
@@ -888,7 +900,7 @@ def _advance_flock(
         _finish(S, src, b, f, opt, geom, nn, min_nn, radius)
     if n_frames > 0:
         last = n_frames % 2
-        min_nn[b, n_frames - 1] = _last_min_nn(S, last, b, opt, tops, t, geom, start, order)
+        min_nn[b, n_frames - 1] = _last_min_nn(S, last, b, opt, rows, tops, t, geom, start, order)
 
 
 @njit(parallel=True, cache=True)
@@ -998,7 +1010,9 @@ def _run_by_agent(
     if n_frames > 0:
         last = n_frames % 2
         for b in range(B):
-            min_nn[b, n_frames - 1] = _last_min_nn(S, last, b, opt, tops, 0, geom, start, order)
+            min_nn[b, n_frames - 1] = _last_min_nn(
+                S, last, b, opt, rows, tops, 0, geom, start, order
+            )
 
 
 # ----------------------------------------------------------------------------------
