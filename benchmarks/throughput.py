@@ -4,6 +4,8 @@ Run from the repository root:
 
     python -m benchmarks.throughput            # full run, a few minutes on 2 cores
     python -m benchmarks.throughput --quick    # under a minute
+    python -m benchmarks.throughput --clock cpu --threads 1 --no-load
+                                               # per-core cost on a busy machine
 
 It prints three tables:
 1. kernel rates at N = 100 (B = 1, 16, 64) beside the plain-numpy reference frame
@@ -62,13 +64,20 @@ def _state(
     return X, V, J, None
 
 
+#: The clock of every timing: wall time (the default), or with --clock cpu the CPU
+#: time of this process (all its threads), which a busy machine skews less for
+#: one-thread runs but which hides waiting.
+_CLOCK: list[Callable[[], float]] = [time.perf_counter]
+
+
 def _best_time(fn: Callable[[], object], repeats: int) -> float:
-    """Shortest wall time in s of `repeats` calls of fn."""
+    """Shortest time in s (wall, or CPU with --clock cpu) of `repeats` calls of fn."""
+    clock = _CLOCK[0]
     best = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 
@@ -158,6 +167,8 @@ def _under_load_table(quick: bool, repeats: int) -> None:
     procs = [ctx.Process(target=_busy, args=(stop,), daemon=True) for _ in range(2)]
     for proc in procs:
         proc.start()
+    clock = _CLOCK[0]
+    _CLOCK[0] = time.perf_counter  # waiting is what this table measures
     try:
         time.sleep(1.0)
         frames = 20 if quick else 50
@@ -176,6 +187,7 @@ def _under_load_table(quick: bool, repeats: int) -> None:
             r_one = 64 * frames / best["one"]
             print(f"{model:<12}{r_def:>14,.0f}{r_one:>15,.0f}{r_def / r_one:>8.2f}")
     finally:
+        _CLOCK[0] = clock
         stop.set()
         for proc in procs:
             proc.join(timeout=5)
@@ -219,17 +231,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=None, help="timings per entry")
     parser.add_argument("--threads", type=int, default=None, help="numba threads to use")
     parser.add_argument("--no-load", action="store_true", help="skip the under-load table")
+    parser.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="time tables 1 and 3 by"
+    )
     args = parser.parse_args(argv)
     if args.threads is not None:
         numba.set_num_threads(args.threads)
 
     t_start = time.perf_counter()
+    _CLOCK[0] = time.process_time if args.clock == "cpu" else time.perf_counter
     repeats = args.repeats or (2 if args.quick else 5)
     print("flock-opt dynamics throughput (one flock-frame = all N agents updated once)")
     print(
         f"numpy {np.__version__}, numba {numba.__version__}, "
         f"numba threads {numba.get_num_threads()}, cpus {os.cpu_count()}, "
-        f"best of {repeats}{', --quick' if args.quick else ''}"
+        f"best of {repeats}, {args.clock} clock{', --quick' if args.quick else ''}"
     )
     print(f"load average before: {_load()}  (other processes on the machine skew timings)")
     print(f"warm-up (numba compilation, untimed below): {_warm_up():.1f} s")
