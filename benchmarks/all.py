@@ -32,77 +32,12 @@ import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 from benchmarks import env_steps, throughput
 
 
 def _load() -> str:
     return ", ".join(f"{x:.2f}" for x in os.getloadavg())
-
-
-def _rate(model: str, B: int, N: int, frames: int, repeats: int) -> float:
-    """Package flock-frames per second (best of repeats)."""
-    p = throughput._params(model, N)
-    return B * frames / throughput._package_time(p, B, frames, repeats)
-
-
-def kernels(repeats: int, quick: bool) -> None:
-    """Row 1: B = 64, N = 100 against the numpy reference."""
-    print(f"1. kernels, B = 64, N = 100 (load {_load()})")
-    print(f"   {'model':<12}{'package fr/s':>14}{'reference fr/s':>16}{'ratio':>8}")
-    for model in ("metric", "topological"):
-        p = throughput._params(model, 100)
-        frames = 20 if quick else 100
-        pkg = 64 * frames / throughput._package_time(p, 64, frames, repeats)
-        ref_frames = 1 if quick else 3
-        ref = 64 * ref_frames / throughput._reference_time(p, 64, ref_frames, max(1, repeats // 2))
-        print(f"   {model:<12}{pkg:>14,.0f}{ref:>16,.0f}{pkg / ref:>7.1f}x")
-
-
-def under_load(repeats: int, quick: bool) -> None:
-    """Row 2: default threads / one thread, with two busy processes on the machine."""
-    default = numba.get_num_threads()
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
-    try:
-        time.sleep(1.0)
-        print(f"2. under load: two busy processes started (load {_load()})")
-        many_h = f"{default} threads fr/s"
-        print(f"   {'model':<12}{'B':>4}{many_h:>18}{'1 thread fr/s':>15}{'ratio':>8}")
-        frames = 20 if quick else 60
-        for model in ("metric", "topological"):
-            for B in (8, 64):
-                numba.set_num_threads(default)
-                many = _rate(model, B, 100, frames, repeats)
-                numba.set_num_threads(1)
-                one = _rate(model, B, 100, frames, repeats)
-                numba.set_num_threads(default)
-                print(f"   {model:<12}{B:>4}{many:>18,.0f}{one:>15,.0f}{many / one:>8.2f}")
-    finally:
-        for proc in busy:
-            proc.kill()
-            proc.wait()
-        numba.set_num_threads(default)
-    print(f"   busy processes stopped (load {_load()})")
-
-
-def n_sweep(repeats: int, quick: bool) -> None:
-    """Row 3: time per frame against N at the paper's densities, B = 1."""
-    sizes = (100, 300, 1000) if quick else (100, 300, 1000, 3000, 5000)
-    print(f"3. N sweep, B = 1 (load {_load()})")
-    print(f"   {'model':<12}" + "".join(f"{f'N={n}':>11}" for n in sizes) + "   (ms per frame)")
-    for model in ("metric", "topological"):
-        costs = []
-        for N in sizes:
-            frames = max(5, round((40 if quick else 200) * (300 / max(N, 300))))
-            p = throughput._params(model, N)
-            costs.append(throughput._package_time(p, 1, frames, repeats) / frames)
-        slope = np.polyfit(np.log(sizes), np.log(costs), 1)[0]
-        row = "".join(f"{1e3 * c:>11.3f}" for c in costs)
-        ratio = ""
-        if 300 in sizes and 3000 in sizes:
-            ratio = f", N=3000 / N=300: {costs[sizes.index(3000)] / costs[sizes.index(300)]:.1f}x"
-        print(f"   {model:<12}{row}   cost ~ N^{slope:.2f}{ratio}")
 
 
 def envs(repeats: int, quick: bool) -> None:
@@ -162,10 +97,14 @@ def main(argv: list[str] | None = None) -> None:
         f"flock-opt speed table: numba {numba.__version__}, {numba.get_num_threads()} threads, "
         f"cpus {os.cpu_count()}, affinity {len(os.sched_getaffinity(0))}, best of {repeats}"
     )
-    throughput._warm_up(("metric", "topological"))
-    kernels(repeats, args.quick)
-    under_load(repeats, args.quick)
-    n_sweep(max(2, repeats // 2), args.quick)
+    print(f"warm-up (numba compilation, untimed): {throughput._warm_up():.1f} s")
+    # Rows 1-3: the kernel tables of benchmarks/throughput.py (one implementation).
+    print(f"1. kernels against the numpy reference (load {_load()})")
+    throughput._rates_table(args.quick, repeats)
+    print(f"2. under load (load {_load()})")
+    throughput._under_load_table(args.quick, repeats)
+    print(f"3. N sweep (load {_load()})")
+    throughput._sweep_table(args.quick, repeats)
     envs(repeats, args.quick)
     if not args.quick:
         ga_run()
