@@ -122,7 +122,7 @@ class Progress:
         if self.quiet or self._bar is not None:
             return
         of = f"/{self.total}" if self.total else ""
-        ev = "" if evaluations is None else f", {evaluations} evaluations"
+        ev = "" if evaluations is None or not self.show_best else f", {evaluations} evaluations"
         b = "none feasible yet" if best is None else f"best feasible {best:.4f}"
         b = f", {b}" if self.show_best else ""
         elapsed = time.perf_counter() - self._t0

@@ -380,6 +380,8 @@ class _EpisodeRecorder:
         self.rundir = rundir
         self.progress = progress
         self.T = steps_per_episode
+        self.timesteps = 0  # training steps so far (for progress in budget episodes)
+        self.evals = 0  # evaluation episodes recorded
         self.rows = 0  # training rows recorded
         self.episodes = 0
         self._acc: dict[int, dict[str, Any]] = {}
@@ -445,7 +447,16 @@ class _EpisodeRecorder:
         """Record evaluation episode e."""
         self._write("eval", self.rows + e, x, gamma, collided, broke_up, seed)
         if self.progress is not None:
-            self.progress(self.episodes)
+            self.evals = e + 1
+            self.progress(self.budget_episodes())
+
+    def budget_episodes(self) -> int:
+        """Episodes spent so far in the budget currency (training steps / T + evaluations).
+
+        Not the number of training episodes: those that end early on a
+        collision are shorter than T steps.
+        """
+        return math.ceil(self.timesteps / self.T) + self.evals
 
     def callback(self) -> Any:
         """An SB3 callback that records every finished training episode."""
@@ -479,8 +490,9 @@ class _EpisodeRecorder:
                         )  # fmt: skip
                         rec.rows += 1
                         rec._acc.pop(i)
+                        rec.timesteps = int(self.num_timesteps)
                         if rec.progress is not None:
-                            rec.progress(rec.episodes)
+                            rec.progress(rec.budget_episodes())
                 return True
 
         return _Cb()
