@@ -3,11 +3,13 @@
     flock-opt nu --env ID [--samples M] [--trials T] [--seed S]
         [--support cube|simplex|sphere] [--block B] [--resolution R ...]
         [--bootstrap N] [--backend local|process|ray] [--workers W]
-        [--ray-address A] [--env-kwarg KEY=VALUE ...] --out DIR [--resume] [--quiet]
+        [--ray-address A] [--env-kwarg KEY=VALUE ...] --out DIR [--resume]
+        [--analyse-only] [--quiet]
 
 A new --out starts a run; an existing one needs --resume, takes its settings
 from config.json, refuses options that differ from them, replays what is
-recorded and simulates the rest. The analysis options (--resolution,
+recorded and simulates the rest (`--analyse-only`: nothing, it only analyses
+what is recorded, e.g. a run stopped before its end). The analysis options (--resolution,
 --bootstrap) may change on resume: they do not touch the simulations.
 """
 
@@ -56,6 +58,11 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--env-kwarg", action="append", metavar="KEY=VALUE")
     p.add_argument("--out", required=True, help="run directory")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument(
+        "--analyse-only",
+        action="store_true",
+        help="with --resume: analyse what is recorded (a partial run), simulate nothing",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress, no summary")
     p.set_defaults(func=cmd_nu)
 
@@ -114,6 +121,7 @@ def cmd_nu(args: argparse.Namespace) -> int:
             bootstrap=args.bootstrap,
             quiet=args.quiet,
             command="flock-opt " + " ".join(getattr(args, "argv", [])),
+            simulate=not args.analyse_only,
         )
     except (TypeError, ValueError) as exc:
         raise UsageError(str(exc)) from exc

@@ -51,10 +51,11 @@ def outcome(s: Samples) -> npt.NDArray[np.int64]:
     return np.where(coll, 0, np.where(brk, 1, 2)).astype(np.int64)
 
 
-def _title(config: Any) -> str:
+def _title(config: Any, M: int) -> str:
     kw = ", ".join(f"{k}={v}" for k, v in config.env_kwargs.items())
+    part = "" if M == config.samples else f" (partial: {M} of {config.samples})"
     return (
-        f"{config.env_id}{' (' + kw + ')' if kw else ''}: M = {config.samples}, "
+        f"{config.env_id}{' (' + kw + ')' if kw else ''}: M = {M}{part}, "
         f"T = {config.trials}, {config.support}"
     )
 
@@ -84,7 +85,7 @@ def _survival(path: Path, config: Any, a: Analysis) -> None:
     ax.set_xlim(0.2, 1.0)
     ax.set_xlabel("gamma(1)")
     ax.set_ylabel("nu(>= gamma): share of the support")
-    ax.set_title(_title(config), fontsize=8)
+    ax.set_title(_title(config, a.M), fontsize=8)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -103,7 +104,7 @@ def _density(path: Path, config: Any, a: Analysis) -> None:
     ax.set_xlim(0.2, 1.0)
     ax.set_xlabel("gamma(1)")
     ax.set_ylabel("nu(gamma) (integrates to the feasible fraction)")
-    ax.set_title(_title(config), fontsize=8)
+    ax.set_title(_title(config, a.M), fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -140,7 +141,7 @@ def _trials(path: Path, config: Any, a: Analysis) -> None:
     ax2.set_xlabel("trials per J, T'")
     ax2.set_ylabel("gamma_c (95% bootstrap)")
     ax2.legend(fontsize=7)
-    fig.suptitle(_title(config) + " (prefixes of the same trials)", fontsize=8)
+    fig.suptitle(_title(config, a.M) + " (prefixes of the same trials)", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -219,7 +220,7 @@ def _phase(path: Path, config: Any, s: Samples) -> None:
             axes[1, c].set_title("gamma(1) where it flies", fontsize=9)
             axes[0, c].legend(fontsize=7, loc="lower right", markerscale=1.5)
         fig.colorbar(sc, ax=list(axes[1]), label="gamma(1)")
-    fig.suptitle(_title(config), fontsize=9)
+    fig.suptitle(_title(config, s.M), fontsize=9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 

@@ -43,7 +43,9 @@ def headline(nu: dict[str, Any]) -> list[str]:
     kw = ", ".join(f"{k}={v}" for k, v in c["env_kwargs"].items()) or "-"
     lines = [
         f"`{m['command']}`: {c['env_id']} ({kw}), support {c['support']}, "
-        f"M = {a['M']}, T = {a['T']}, seed {c['seed']}; {m['episodes']} episodes; "
+        f"M = {a['M']}"
+        + ("" if m.get("complete", True) else f" (PARTIAL: {a['M']} of {c['samples']} recorded)")
+        + f", T = {a['T']}, seed {c['seed']}; {m['episodes']} episodes; "
         + "; ".join(
             f"a session simulated {x['episodes_simulated']} in {x['wall_seconds']:.0f} s "
             f"(1-min load average {x['loadavg_start'][0]:.1f} at its start, "

@@ -225,6 +225,7 @@ def run_nu(
     plots: bool = True,
     command: str = "",
     after_block: Callable[[int], Any] | None = None,
+    simulate: bool = True,
 ) -> Analysis:
     """Run (or resume) a nu run into `out` and analyse it.
 
@@ -246,6 +247,8 @@ def run_nu(
         command: The command line, recorded in nu.json.
         after_block: Called with the block index after each block (tests use it
             to interrupt a run).
+        simulate: False analyses only what is recorded (a partial run: nu.json
+            says how many of the M vectors it holds) and simulates nothing.
 
     Returns:
         The Analysis (also written to nu.json).
@@ -267,6 +270,10 @@ def run_nu(
                     f"{rundir.path} holds another nu run (recorded vs given: {diff}); "
                     "use another --out"
                 )
+        if not simulate:
+            if not rundir.exists():
+                raise ValueError(f"{rundir.path} holds no nu run to analyse")
+            return _finish(rundir, config, first_command, command, resolutions, bootstrap, plots)
         owned = objective is None
         if owned:
             from optimizers.objective import FlockObjective
@@ -314,37 +321,48 @@ def run_nu(
                 # logged with its wall time and load (the timings quoted in the docs).
                 if cached.evaluated:
                     _log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
-            wall = cached.wall_seconds()
         finally:
             if owned:
                 objective.close()
-        samples = load_samples(rundir, config)
-        analysis = analyse(
-            samples,
-            resolutions=resolutions,
-            n_boot=bootstrap,
-            seed=config.seed,
-            support=config.support,
-        )
-        _write_samples(rundir.path / SAMPLES, samples)
-        rundir.write_json(
-            RESULT,
-            {
-                "config": config.to_dict(),
-                "analysis": analysis.to_dict(),
-                "meta": {
-                    "command": first_command,
-                    "last_command": command,
-                    "episodes": total,
-                    "wall_seconds_all_sessions": wall,
-                    "simulated_this_session": cached.evaluated,
-                    "replayed_this_session": cached.replayed,
-                    "sessions": _read_sessions(rundir),
-                },
-            },
-        )
-        if plots:
-            from optimizers.nu.plots import draw_all
+        return _finish(rundir, config, first_command, command, resolutions, bootstrap, plots)
 
-            draw_all(rundir.path, config, samples, analysis)
+
+def _finish(
+    rundir: RunDir,
+    config: NuConfig,
+    first_command: str,
+    command: str,
+    resolutions: tuple[float, ...],
+    bootstrap: int,
+    plots: bool,
+) -> Analysis:
+    """Analyse the recorded samples and write samples.csv, nu.json and the figures."""
+    samples = load_samples(rundir, config)
+    analysis = analyse(
+        samples,
+        resolutions=resolutions,
+        n_boot=bootstrap,
+        seed=config.seed,
+        support=config.support,
+    )
+    _write_samples(rundir.path / SAMPLES, samples)
+    rundir.write_json(
+        RESULT,
+        {
+            "config": config.to_dict(),
+            "analysis": analysis.to_dict(),
+            "meta": {
+                "command": first_command,
+                "last_command": command,
+                "episodes": samples.M * config.trials,
+                "complete": samples.M == config.samples,
+                "recorded_samples": samples.M,
+                "sessions": _read_sessions(rundir),
+            },
+        },
+    )
+    if plots:
+        from optimizers.nu.plots import draw_all
+
+        draw_all(rundir.path, config, samples, analysis)
     return analysis

@@ -76,6 +76,10 @@ def test_kill_and_resume_gives_the_uninterrupted_outputs(tmp_path, whole):
     with pytest.raises(_Interrupt):
         run_nu(CONFIG, out, quiet=True, bootstrap=20, after_block=stop_after_first)
     assert len(RunDir(out).read_history()) == 8  # block 0 was recorded, nothing else
+    # The partial run can be analysed without simulating.
+    part = run_nu(CONFIG, out, quiet=True, bootstrap=20, plots=False, simulate=False)
+    assert part.M == 8 and len(RunDir(out).read_history()) == 8
+    assert not json.loads((out / "nu.json").read_text())["meta"]["complete"]
     # A kill while writing leaves a torn last line; resume cuts it off.
     with open(out / "history.csv", "a", encoding="utf-8") as fh:
         fh.write("nu,search,1,0,0,,0.5,0.")
@@ -84,9 +88,9 @@ def test_kill_and_resume_gives_the_uninterrupted_outputs(tmp_path, whole):
     # Resuming a finished run simulates nothing and changes nothing.
     run_nu(CONFIG, out, quiet=True, bootstrap=20)
     meta = json.loads((out / "nu.json").read_text())["meta"]
-    assert meta["simulated_this_session"] == 0 and meta["replayed_this_session"] == 24
     # Two sessions simulated (8 and 16 J of 2 trials); the replay-only one is not logged.
     assert [x["episodes_simulated"] for x in meta["sessions"]] == [16, 32]
+    assert meta["complete"] and meta["recorded_samples"] == 24
     assert _outputs(out) == _outputs(whole)
 
 
