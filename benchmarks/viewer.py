@@ -1,4 +1,4 @@
-"""Size and opening time of the viewer page in headless Chromium (issue 14's targets).
+"""Size and opening time of the viewer page in headless Chromium (targets: 5 MB, 3 s).
 
     python -m benchmarks.viewer [--repeats 3] [--large-samples 20] [--screenshot PNG]
         [--page FILE.html]

@@ -94,7 +94,7 @@ def advance_interval(
 
     The events (SPEC section 5) are judged here and nowhere else, by the rule
     `params.event_check`: "every-frame" (the default) looks at the state after
-    every frame of the interval; "samples" (the paper's reading, issue 17) only
+    every frame of the interval; "samples" (the paper's reading) only
     at the state after its last frame, the gamma sample time, so a pair that
     comes closer than BL and separates again within the interval is not counted.
 

@@ -208,7 +208,7 @@ class MetricParams(FlockParams):
         R_over_R0: The interaction radius R in units of R0 (the paper: R = 3 R0).
         reading: "spec" (default: SPEC's hard-core start, events at every frame)
             or "paper" (initial_spacing="uniform", event_check="samples": the
-            paper's own procedure as issue 17 reads it; docs/MODEL.md).
+            paper's own procedure as its text describes it; docs/MODEL.md).
     """
 
     R_over_R0: float = 3.0

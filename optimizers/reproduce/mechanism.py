@@ -1,6 +1,6 @@
 """Why the faithful topological model collides: first-contact diagnostics per reading.
 
-Issue 11 lists mechanism numbers from a study outside the project; this target
+A feasibility study outside the project reported mechanism numbers; this target
 measures them on our own seeds, stepping the one physics implementation
 (`flock_env.dynamics.simulate`) frame by frame. Nothing of the model is
 re-implemented here: the separation direction is read from the kernel itself
@@ -233,7 +233,7 @@ def run(settings: common.Settings) -> dict[str, Any]:
         "weights": "the topological survey's J, cycled over the trials",
         "lookback_frames": LOOKBACK,
         "small_r0": SMALL_R0,
-        "study": {  # issue 11's numbers, to confirm or refute
+        "study": {  # the study's numbers, to confirm or refute
             "faithful_fc": 1.0,
             "median_first_contact_frame": 18,
             "geometry_shares": {"oblique": 0.56, "head-on": 0.09, "overtaking": 0.20},

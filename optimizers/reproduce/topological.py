@@ -1,4 +1,4 @@
-"""The topological model: a survey of its readings (issue 11; paper Figs. result_top).
+"""The topological model: a survey of its readings (paper Figs. result_top).
 
 SPEC section 3: under the faithful reading of the paper's topological model
 every J collides (FC about 98-100%), so the paper's GA cannot start; three

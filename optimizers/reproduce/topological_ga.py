@@ -1,4 +1,4 @@
-"""The paper's GA on the topological model's collision-free reading (issue 11, item 3).
+"""The paper's GA on the topological model's collision-free reading.
 
 Paper Figs. result_top and gamma_evolution_topo. `settings.ga_runs` runs of the
 paper's GA (seeds settings.seed + r, full settings unless overridden) on
