@@ -627,7 +627,7 @@ def _topological_agent(
         sx += w * (S[src, 0, b, j] - xi)
         sy += w * (S[src, 1, b, j] - yi)
         sz += w * (S[src, 2, b, j] - zi)
-    # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VC_topo, with the mean: SPEC section 3)
+    # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VTC_topo, with the mean: SPEC section 3)
     utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
     # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
     uax, uay, uaz = _unit(ax, ay, az)
