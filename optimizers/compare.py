@@ -21,15 +21,15 @@ Fairness: every run gets the same budget in episodes (one 1600-frame flock
 observation), the same trials per evaluation and the same number of held-out
 trials; the seeds are the same for every optimiser (the driver derives the
 trial seeds from (seed, ask), so two optimisers' first asks of one seed see
-the same flocks). The driver finishes the batch in flight, so a run may
-overshoot by less than one batch (the `episodes` column shows it). One
-budget-aware defaults: simulated annealing's cooling schedule is fitted to the
-budget, n_steps = budget // (n_chains x trials), unless `--hp sa.n_steps=...`
-is given (otherwise its default 100 steps would never cool within a small
-budget); random search asks batches of 4 (RANDOM_BATCH) instead of 16, which
-keeps its overshoot small. All other optimisers use their defaults (the GA
-the paper's: |U| = 10, G = 25, cut short by the budget; CMA-ES popsize
-4 + 3 ln d; PPO optimizers.rl's).
+the same flocks). The driver trims the last batch, so every run spends 95-100%
+of the budget (the `episodes` column shows what it spent; held-out episodes are
+reported apart). Budget-aware defaults: simulated annealing's cooling schedule
+is fitted to the budget (`optimizers.budget`: n_steps = ceil(budget / (n_chains
+x trials x (2 if reevaluate else 1)))) unless `--hp sa.n_steps=...` is given
+(otherwise its default 100 steps would never cool within a small budget);
+random search asks batches of 4 (RANDOM_BATCH) instead of 16. All other
+optimisers use their defaults (the GA the paper's: |U| = 10, G = 25, cut
+short by the budget; CMA-ES popsize 4 + 3 ln d; PPO optimizers.rl's).
 
 An entry of --optimizers is a registry name, or LABEL:NAME to run optimiser
 NAME under another label, so that one optimiser can enter twice with other
@@ -98,8 +98,8 @@ __all__ = [
 
 DEFAULT_OPTIMIZERS: tuple[str, ...] = ("ga", "cmaes", "sa", "random", "ppo")
 DEFAULT_THRESHOLD = 0.75
-#: Random search's batch in the comparison (its own default, 16, overshoots a small
-#: budget by up to 16 x trials episodes).
+#: Random search's batch in the comparison (smaller than its own default, 16, so that
+#: the trimmed last batch is a small share of a small budget).
 RANDOM_BATCH = 4
 POLICY_OPTIMIZERS: frozenset[str] = frozenset({"ppo", "sac", "ppo-shared"})
 #: compare.json keys that a re-run must not change.
