@@ -22,8 +22,8 @@ $(STAMP): pyproject.toml
 # evaluation) on 2 seeds, judged on 32 held-out trials (runs/demo/summary.md;
 # re-running reuses finished runs). 960 episodes is where the GA has finished
 # its initialisation (at most 20 rounds x 10 candidates x 4 trials = 800
-# episodes) and run a few generations. It takes about 3-4 minutes on a quiet
-# 2-core machine (README.md).
+# episodes) and run a few generations. It took 1 min 19 s on a quiet 2-core
+# machine (README.md).
 DEMO_BUDGET ?= 960
 demo: $(STAMP)
 	$(BIN)/python -m flock_env.demo
