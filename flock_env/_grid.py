@@ -322,3 +322,31 @@ def knn(X: np.ndarray, k: int, use_grid: int = -1) -> tuple[np.ndarray, np.ndarr
 
 
 __all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells", "sort_by_cell"]
+
+
+@njit(inline="always")
+def insert_chain(
+    topd: np.ndarray, topj: np.ndarray, dcur: np.ndarray, ccur: np.ndarray, m: int, K: int
+) -> None:
+    """Insert one candidate per row into the rows' sorted neighbour lists.
+
+    For every row i < m, the candidate (dcur[i], ccur[i]) (a squared distance in
+    m^2 and its agent index as a float) enters the ascending list topd[:K, i],
+    topj[:K, i] by a chain of K compare-exchanges, ordered by (distance, index)
+    as a stable sort would; dcur and ccur are overwritten (scratch). One
+    vectorised pass over i per rank k: the selection of the topological kernel's
+    generic path and of the measurements' all-pairs k-NN.
+    """
+    for k in range(K):
+        tk = topd[k]
+        jk = topj[k]
+        for i in range(m):
+            t = tk[i]
+            tj = jk[i]
+            d = dcur[i]
+            c = ccur[i]
+            less = (d < t) | ((d == t) & (c < tj))
+            tk[i] = d if less else t
+            jk[i] = c if less else tj
+            dcur[i] = t if less else d
+            ccur[i] = tj if less else c

@@ -532,19 +532,7 @@ def _select_generic(
             d = dx * dx + dy * dy + dz * dz
             dcur[ii] = np.inf if i == j else d
             ccur[ii] = fj
-        for k in range(K):
-            tk = topd[k]
-            jk = topj[k]
-            for ii in range(m):
-                t = tk[ii]
-                tj = jk[ii]
-                d = dcur[ii]
-                c = ccur[ii]
-                less = (d < t) | ((d == t) & (c < tj))
-                tk[ii] = d if less else t
-                jk[ii] = c if less else tj
-                dcur[ii] = t if less else d
-                ccur[ii] = tj if less else c
+        _grid.insert_chain(topd, topj, dcur, ccur, m, K)
 
 
 @njit(inline="always")

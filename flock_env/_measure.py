@@ -256,19 +256,7 @@ def _neighbours(
                 count_R[i] += math.sqrt(d) < R
             dcur[i] = np.inf if i == j else d
             ccur[i] = fj
-        for q in range(k):
-            tk = topd[q]
-            jk = topj[q]
-            for i in range(N):
-                t = tk[i]
-                tj = jk[i]
-                d = dcur[i]
-                c = ccur[i]
-                less = (d < t) | ((d == t) & (c < tj))
-                tk[i] = d if less else t
-                jk[i] = c if less else tj
-                dcur[i] = t if less else d
-                ccur[i] = tj if less else c
+        _grid.insert_chain(topd, topj, dcur, ccur, N, k)
     for i in range(N):
         for q in range(k):
             nb_d2[i, q] = topd[q, i]
