@@ -8,7 +8,10 @@ state machine driven by
 
 The public `ask`/`tell` do the bookkeeping (shape and bounds checks, counting
 evaluations and episodes, best-so-far feasible); subclasses write `_ask`/`_tell`
-(and optionally `_stop`, `_recommend`, `_state_dict`, `_load_state_dict`).
+(and optionally `_stop`, `_recommend`). An algorithm in the evosax shape keeps
+its hyperparameters in a frozen `optimizers.common.params.Params` dataclass and
+everything `tell` changes in `self.state`, a dataclass with `to_dict` /
+`from_dict`: save and resume then come free (`_state_dict`, `_load_state_dict`).
 
 Contract:
 - `ask()` clips the subclass's candidates into [lower, upper] (guarding only
@@ -46,49 +49,12 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
+from optimizers.common.bounds import GENE_LOWER, GENE_UPPER, Bounds, as_bounds, check_box
+from optimizers.common.incumbent import Incumbent
 from optimizers.common.types import EvalResult
-from optimizers.common.validation import is_int
 
-__all__ = ["Bounds", "Optimizer"]
-
-Bounds = float | Sequence[float] | npt.NDArray[np.float64]
-
-#: Default gene range of the flock weights J_k (SPEC section 8).
-GENE_LOWER = 0.001
-GENE_UPPER = 0.999
-
-
-def as_bounds(value: Bounds, dim: int, what: str) -> npt.NDArray[np.float64]:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 0:
-        arr = np.full(dim, float(arr))
-    if arr.shape != (dim,):
-        raise ValueError(f"{what} must be a scalar or have shape ({dim},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what} must be finite, got {arr.tolist()}")
-    return arr
-
-
-def check_box(
-    dim: int, lower: Bounds, upper: Bounds, seed: int
-) -> tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64], int]:
-    """The search box and seed every optimiser and policy search is built with.
-
-    Returns:
-        (dim, lower (dim,), upper (dim,), seed) as int, float64 arrays, int.
-
-    Raises:
-        ValueError: dim < 1, seed < 0, malformed bounds, or lower >= upper somewhere.
-    """
-    if not is_int(dim) or dim < 1:
-        raise ValueError(f"dim must be an integer >= 1, got {dim!r}")
-    if not is_int(seed) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    lo = as_bounds(lower, int(dim), "lower")
-    hi = as_bounds(upper, int(dim), "upper")
-    if not np.all(lo < hi):
-        raise ValueError(f"lower must be < upper in every dimension, got {lo} and {hi}")
-    return int(dim), lo, hi, int(seed)
+# The box helpers live in optimizers.common.bounds; they stay importable from here.
+__all__ = ["GENE_LOWER", "GENE_UPPER", "Bounds", "Optimizer", "as_bounds", "check_box"]
 
 
 class Optimizer(ABC):
@@ -110,11 +76,14 @@ class Optimizer(ABC):
         n_asks, n_tells: Number of ask / tell calls completed.
         evaluations: Number of candidate results told.
         episodes: Sum of `EvalResult.episodes` told.
-        best_x: (d,) best feasible candidate told so far, or None.
-        best_result: Its EvalResult, or None.
+        incumbent: The best candidates told (`best_x`, `best_result` read it).
+        state: The algorithm's state dataclass (with `to_dict` / `from_dict`;
+            its `to_dict()` is the "algorithm" entry of the state dict), or
+            None for an optimiser that writes `_state_dict` itself.
     """
 
     name: ClassVar[str] = "base"
+    state: Any = None
 
     def __init__(
         self,
@@ -131,12 +100,7 @@ class Optimizer(ABC):
         self.n_tells = 0
         self.evaluations = 0
         self.episodes = 0
-        self.best_x: npt.NDArray[np.float64] | None = None
-        self.best_result: EvalResult | None = None
-        # Best candidate of all, feasible or not: fewest violated trials, then
-        # highest fitness; the fallback recommendation when nothing is feasible.
-        self._best_any_x: npt.NDArray[np.float64] | None = None
-        self._best_any_result: EvalResult | None = None
+        self.incumbent = Incumbent()
         self._pending: npt.NDArray[np.float64] | None = None
         self._truncated: int | None = None  # rows of a truncated last batch
         self._hyperparameters: dict[str, Any] = {}
@@ -146,6 +110,16 @@ class Optimizer(ABC):
     def hyperparameters(self) -> dict[str, Any]:
         """The subclass's hyperparameters as given to the constructor (JSON-able)."""
         return copy.deepcopy(self._hyperparameters)
+
+    @property
+    def best_x(self) -> npt.NDArray[np.float64] | None:
+        """(d,) the best feasible candidate told so far, or None."""
+        return self.incumbent.x
+
+    @property
+    def best_result(self) -> EvalResult | None:
+        """The EvalResult of `best_x`, or None."""
+        return self.incumbent.result
 
     @property
     def best_fitness(self) -> float | None:
@@ -268,13 +242,7 @@ class Optimizer(ABC):
         self.evaluations += len(results)
         for x, r in zip(C, results, strict=True):
             self.episodes += r.episodes
-            if r.feasible and (self.best_result is None or r.fitness > self.best_result.fitness):
-                self.best_x, self.best_result = x.copy(), r
-            if self._best_any_result is None or (-r.violations, r.fitness) > (
-                -self._best_any_result.violations,
-                self._best_any_result.fitness,
-            ):
-                self._best_any_x, self._best_any_result = x.copy(), r
+            self.incumbent.update(x, r)
 
     def stop(self) -> dict[str, Any]:
         """Termination criteria met so far; empty means go on."""
@@ -317,12 +285,7 @@ class Optimizer(ABC):
             "episodes": self.episodes,
             "pending": None if self._pending is None else self._pending.tolist(),
             "truncated": self._truncated,
-            "best_x": None if self.best_x is None else self.best_x.tolist(),
-            "best_result": None if self.best_result is None else self.best_result.to_dict(),
-            "best_any_x": None if self._best_any_x is None else self._best_any_x.tolist(),
-            "best_any_result": (
-                None if self._best_any_result is None else self._best_any_result.to_dict()
-            ),
+            **self.incumbent.to_dict(),
             "algorithm": copy.deepcopy(self._state_dict()),
         }
 
@@ -355,10 +318,7 @@ class Optimizer(ABC):
         self._pending = None if p is None else np.asarray(p, dtype=np.float64)
         t = state.get("truncated")  # absent in states written before truncation existed
         self._truncated = None if t is None else int(t)
-        self.best_x = _opt_array(state["best_x"])
-        self.best_result = _opt_result(state["best_result"])
-        self._best_any_x = _opt_array(state["best_any_x"])
-        self._best_any_result = _opt_result(state["best_any_result"])
+        self.incumbent = Incumbent.from_dict(state)
         self._load_state_dict(copy.deepcopy(state["algorithm"]))
 
     @classmethod
@@ -387,17 +347,17 @@ class Optimizer(ABC):
         return {}
 
     def _recommend(self) -> npt.NDArray[np.float64]:
-        if self.best_x is not None:
-            return self.best_x.copy()
-        if self._best_any_x is not None:
-            return self._best_any_x.copy()
+        x = self.incumbent.best()
+        if x is not None:
+            return x
         raise RuntimeError(f"{self.name}: recommend() before any result was told")
 
     def _state_dict(self) -> dict[str, Any]:
-        return {}
+        return {} if self.state is None else self.state.to_dict()
 
     def _load_state_dict(self, state: dict[str, Any]) -> None:
-        del state
+        if self.state is not None:
+            self.state = type(self.state).from_dict(state)
 
     # ----------------------------------------------------------------- helpers
     def _uniform(self, n: int) -> npt.NDArray[np.float64]:
@@ -408,10 +368,3 @@ class Optimizer(ABC):
         hp = ", ".join(f"{k}={v!r}" for k, v in self._hyperparameters.items())
         return f"{type(self).__name__}(dim={self.dim}, seed={self.seed}{', ' if hp else ''}{hp})"
 
-
-def _opt_array(value: Any) -> npt.NDArray[np.float64] | None:
-    return None if value is None else np.asarray(value, dtype=np.float64)
-
-
-def _opt_result(value: Any) -> EvalResult | None:
-    return None if value is None else EvalResult.from_dict(value)
