@@ -32,16 +32,18 @@ re-evaluation is replaced by any feasible proposal.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.params import Params
 from optimizers.common.types import EvalResult
 from optimizers.common.validation import check_float, check_positive_int
 
-__all__ = ["SimulatedAnnealing", "reflect"]
+__all__ = ["SAParams", "SAState", "SimulatedAnnealing", "reflect"]
 
 
 def reflect(
@@ -64,13 +66,11 @@ def reflect(
     return lo + np.clip(t, 0.0, w)
 
 
-class SimulatedAnnealing(Optimizer):
-    """Batched Metropolis chains with a geometric schedule (module docstring).
+@dataclass(frozen=True)
+class SAParams(Params):
+    """SA's hyperparameters (module docstring), validated once.
 
-    Args:
-        dim: Number of genes.
-        lower, upper: Box, default [0.001, 0.999].
-        seed: Seed of the optimiser's Generator.
+    Attributes:
         n_chains: Chains (= proposals per ask) (8).
         n_steps: Steps of the schedule; the optimiser stops after them. None
             (the default) means 100 steps and a run that needs a budget: SA
@@ -83,6 +83,83 @@ class SimulatedAnnealing(Optimizer):
         reevaluate: Re-evaluate current states with each step's seeds (False).
     """
 
+    n_chains: int = 8
+    n_steps: int | None = None
+    T0: float = 0.05
+    T_final: float = 0.001
+    step0: float = 0.2
+    step_min: float = 0.01
+    reevaluate: bool = False
+
+    def __post_init__(self) -> None:
+        self._set("n_chains", check_positive_int("n_chains", self.n_chains))
+        if self.n_steps is not None:
+            self._set("n_steps", check_positive_int("n_steps", self.n_steps))
+        self._set("T0", check_float("T0", self.T0, 0.0, low_open=True))
+        self._set("T_final", check_float("T_final", self.T_final, 0.0, self.T0, low_open=True))
+        self._set("step0", check_float("step0", self.step0, 0.0, low_open=True))
+        self._set("step_min", check_float("step_min", self.step_min, 0.0, self.step0))
+        if not isinstance(self.reevaluate, bool):
+            raise ValueError(f"reevaluate must be a bool, got {self.reevaluate!r}")
+
+    @property
+    def steps(self) -> int:
+        """The schedule's length: n_steps, or 100 when it was not given."""
+        return 100 if self.n_steps is None else self.n_steps
+
+
+@dataclass
+class SAState:
+    """What SA's tell changes (one row per chain).
+
+    Attributes:
+        x: (n_chains, d) current states.
+        f: (n_chains,) their fitness (measured when accepted or re-evaluated).
+        started: (n_chains,) the chain has a feasible state.
+        proposals: (n_chains, d) the proposals of the pending ask.
+        current_rows: Chains whose current state the pending ask re-evaluates.
+    """
+
+    x: npt.NDArray[np.float64]
+    f: npt.NDArray[np.float64]
+    started: npt.NDArray[np.bool_]
+    proposals: npt.NDArray[np.float64]
+    current_rows: npt.NDArray[np.int64]
+
+    @classmethod
+    def initial(cls, n_chains: int, dim: int) -> SAState:
+        """No chain started: every first proposal is a uniform draw."""
+        zeros = np.zeros((n_chains, dim))
+        return cls(zeros, np.zeros(n_chains), np.zeros(n_chains, dtype=bool), zeros.copy(),
+                   np.zeros(0, dtype=np.int64))  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable lists, keyed by field name."""
+        return {k: v.tolist() for k, v in vars(self).items()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SAState:
+        """Inverse of `to_dict`."""
+        x = np.asarray(d["x"], dtype=np.float64)
+        return cls(
+            x=x,
+            f=np.asarray(d["f"], dtype=np.float64),
+            started=np.asarray(d["started"], dtype=bool),
+            proposals=np.asarray(d["proposals"], dtype=np.float64).reshape(x.shape),
+            current_rows=np.asarray(d["current_rows"], dtype=np.int64),
+        )
+
+
+class SimulatedAnnealing(Optimizer):
+    """Batched Metropolis chains with a geometric schedule (module docstring).
+
+    Args:
+        dim: Number of genes.
+        lower, upper: Box, default [0.001, 0.999].
+        seed: Seed of the optimiser's Generator.
+        **hyperparameters: The fields of `SAParams` (an unknown name raises TypeError).
+    """
+
     name = "sa"
 
     def __init__(
@@ -91,122 +168,75 @@ class SimulatedAnnealing(Optimizer):
         lower: Bounds = GENE_LOWER,
         upper: Bounds = GENE_UPPER,
         seed: int = 0,
-        *,
-        n_chains: int = 8,
-        n_steps: int | None = None,
-        T0: float = 0.05,
-        T_final: float = 0.001,
-        step0: float = 0.2,
-        step_min: float = 0.01,
-        reevaluate: bool = False,
+        **hyperparameters: Any,
     ) -> None:
         super().__init__(dim, lower, upper, seed)
-        self.n_chains = check_positive_int("n_chains", n_chains)
-        self._n_steps_given = n_steps is not None
-        self.n_steps = check_positive_int("n_steps", 100 if n_steps is None else n_steps)
-        self.T0 = check_float("T0", T0, 0.0, low_open=True)
-        self.T_final = check_float("T_final", T_final, 0.0, self.T0, low_open=True)
-        self.step0 = check_float("step0", step0, 0.0, low_open=True)
-        self.step_min = check_float("step_min", step_min, 0.0, self.step0)
-        if not isinstance(reevaluate, bool):
-            raise ValueError(f"reevaluate must be a bool, got {reevaluate!r}")
-        self.reevaluate = reevaluate
-        self._hyperparameters = {
-            "n_chains": self.n_chains,
-            "n_steps": self.n_steps if self._n_steps_given else None,
-            "T0": self.T0,
-            "T_final": self.T_final,
-            "step0": self.step0,
-            "step_min": self.step_min,
-            "reevaluate": self.reevaluate,
-        }
-        self._x = np.zeros((self.n_chains, self.dim))  # current states
-        self._f = np.zeros(self.n_chains)  # their fitness
-        self._started = np.zeros(self.n_chains, dtype=bool)  # has a feasible state
-        self._proposals = np.zeros((self.n_chains, self.dim))
-        self._current_rows = np.zeros(0, dtype=np.int64)  # chains re-evaluated this ask
+        self.params = SAParams(**hyperparameters)
+        self.n_chains, self.n_steps = self.params.n_chains, self.params.steps
+        self.step_min = self.params.step_min
+        self._hyperparameters = self.params.to_json()
+        self.state = SAState.initial(self.n_chains, self.dim)
         self.phase = "anneal"
 
     @property
     def terminates(self) -> bool:
         """True iff n_steps was given: a budget-free run needs an explicit schedule."""
-        return self._n_steps_given
+        return self.params.n_steps is not None
 
     def temperature(self, k: int) -> float:
         """T_k of the geometric schedule."""
-        if self.n_steps == 1:
-            return self.T0
-        return self.T0 * (self.T_final / self.T0) ** (min(k, self.n_steps - 1) / (self.n_steps - 1))
+        p, n = self.params, self.n_steps
+        return p.T0 if n == 1 else p.T0 * (p.T_final / p.T0) ** (min(k, n - 1) / (n - 1))
 
     def step_size(self, k: int) -> float:
         """sigma_k, the proposal std as a fraction of the box width."""
-        return max(self.step_min, self.step0 * float(np.sqrt(self.temperature(k) / self.T0)))
+        p = self.params
+        return max(p.step_min, p.step0 * float(np.sqrt(self.temperature(k) / p.T0)))
 
     @property
     def states(
         self,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
         """(x (n_chains, d), fitness (n_chains,), started (n_chains,)) copies."""
-        return self._x.copy(), self._f.copy(), self._started.copy()
+        return self.state.x.copy(), self.state.f.copy(), self.state.started.copy()
 
     def _stop(self) -> dict[str, Any]:
         return {"n_steps": self.n_steps} if self.generation >= self.n_steps else {}
 
     def _ask(self) -> npt.NDArray[np.float64]:
-        k = self.generation
-        w = self.upper - self.lower
+        s, k = self.state, self.generation
+        # y = reflect(x + sigma_k w z), z ~ N(0, I); a chain not started draws uniformly.
         z = self.rng.standard_normal((self.n_chains, self.dim))
-        walk = reflect(self._x + self.step_size(k) * w * z, self.lower, self.upper)
+        walk = reflect(s.x + self.step_size(k) * (self.upper - self.lower) * z,
+                       self.lower, self.upper)  # fmt: skip
         fresh = self._uniform(self.n_chains)
-        self._proposals = np.where(self._started[:, None], walk, fresh)
-        self._current_rows = (
-            np.flatnonzero(self._started) if self.reevaluate else np.zeros(0, dtype=np.int64)
-        )
-        return np.vstack([self._x[self._current_rows], self._proposals])
+        s.proposals = np.where(s.started[:, None], walk, fresh)
+        # With reevaluate, the started chains' current states go first, on the same seeds.
+        rows = np.flatnonzero(s.started) if self.params.reevaluate else np.zeros(0, np.int64)
+        s.current_rows = rows.astype(np.int64)
+        return np.vstack([s.x[s.current_rows], s.proposals])
 
     def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
-        T = self.temperature(self.generation)
-        n_cur = self._current_rows.size
-        f_cur = self._f.copy()
-        cur_ok = self._started.copy()
-        for row, chain in enumerate(self._current_rows):
-            r = results[row]
-            f_cur[chain] = r.fitness
-            cur_ok[chain] = r.feasible
+        s, T = self.state, self.temperature(self.generation)
+        # The current states' fitness this step (re-evaluated ones on this step's seeds).
+        n_cur = s.current_rows.size
+        f_cur, cur_ok = s.f.copy(), s.started.copy()
+        for row, chain in enumerate(s.current_rows):
+            f_cur[chain], cur_ok[chain] = results[row].fitness, results[row].feasible
         u = self.rng.random(self.n_chains)
         for i in range(self.n_chains):
             r = results[n_cur + i]
             if not r.feasible:
                 # Rejected; a re-evaluated current state keeps its new fitness.
                 if cur_ok[i]:
-                    self._f[i] = f_cur[i]
+                    s.f[i] = f_cur[i]
                 continue
-            if not self._started[i] or not cur_ok[i]:
-                accept = True
-            else:
-                accept = r.fitness >= f_cur[i] or u[i] < np.exp((r.fitness - f_cur[i]) / T)
+            # Metropolis: accept a gain, a loss with probability exp((f(y) - f(x)) / T_k);
+            # any feasible proposal replaces a chain without a feasible current state.
+            accept = (not s.started[i] or not cur_ok[i] or r.fitness >= f_cur[i]
+                      or u[i] < np.exp((r.fitness - f_cur[i]) / T))  # fmt: skip
             if accept:
-                self._x[i] = self._proposals[i]
-                self._f[i] = r.fitness
-                self._started[i] = True
+                s.x[i], s.f[i], s.started[i] = s.proposals[i], r.fitness, True
             else:
-                self._f[i] = f_cur[i]
+                s.f[i] = f_cur[i]
         self.generation += 1
-
-    def _state_dict(self) -> dict[str, Any]:
-        return {
-            "x": self._x.tolist(),
-            "f": self._f.tolist(),
-            "started": self._started.tolist(),
-            "proposals": self._proposals.tolist(),
-            "current_rows": self._current_rows.tolist(),
-        }
-
-    def _load_state_dict(self, state: dict[str, Any]) -> None:
-        self._x = np.asarray(state["x"], dtype=np.float64).reshape(self.n_chains, self.dim)
-        self._f = np.asarray(state["f"], dtype=np.float64)
-        self._started = np.asarray(state["started"], dtype=bool)
-        self._proposals = np.asarray(state["proposals"], dtype=np.float64).reshape(
-            self.n_chains, self.dim
-        )
-        self._current_rows = np.asarray(state["current_rows"], dtype=np.int64)
