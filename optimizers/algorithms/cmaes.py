@@ -50,16 +50,22 @@ from __future__ import annotations
 import base64
 import math
 import pickle
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.params import Params, plain
 from optimizers.common.types import EvalResult
 from optimizers.common.validation import check_float, check_positive_int
 
-__all__ = ["CMAES", "penalized_losses"]
+__all__ = ["CMAES", "CMAESParams", "CMAESState", "penalized_losses"]
+
+#: pycma options this wrapper sets itself (bounds, seeding, silence) or names as arguments.
+RESERVED_OPTIONS = ("bounds", "CMA_stds", "randn", "seed", "verbose", "verb_log", "verb_disp",
+                    "verb_filenameprefix", "popsize", "maxiter")  # fmt: skip
 
 
 class _Randn:
@@ -89,6 +95,79 @@ def penalized_losses(results: list[EvalResult]) -> npt.NDArray[np.float64]:
     return out
 
 
+@dataclass(frozen=True)
+class CMAESParams(Params):
+    """CMA-ES's hyperparameters, validated once.
+
+    Attributes:
+        sigma0: Initial step size as a fraction of the box width (0.25).
+        popsize: lambda; None = pycma's default 4 + floor(3 ln d).
+        x0: Initial mean (d,); None = a uniform draw in the box.
+        max_iterations: pycma's maxiter; None = restart whenever pycma stops,
+            until the budget is spent. When given, the optimiser counts as
+            terminating (budget=None allowed) and pycma's stop is final.
+        options: Further pycma options (dict); those in RESERVED_OPTIONS raise.
+    """
+
+    sigma0: float = 0.25
+    popsize: int | None = None
+    x0: tuple[float, ...] | None = None
+    max_iterations: int | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._set("sigma0", check_float("sigma0", self.sigma0, 0.0, low_open=True))
+        if self.popsize is not None:
+            self._set("popsize", check_positive_int("popsize", self.popsize, 2))
+        if self.max_iterations is not None:
+            self._set("max_iterations", check_positive_int("max_iterations", self.max_iterations))
+        if self.x0 is not None:
+            x0 = np.asarray(self.x0, dtype=np.float64)
+            if x0.ndim != 1:
+                raise ValueError(f"x0 must be a sequence of d numbers, got {self.x0!r}")
+            self._set("x0", tuple(x0.tolist()))
+        self._set("options", dict(self.options or {}))
+        clash = sorted(set(self.options) & set(RESERVED_OPTIONS))
+        if clash:
+            raise ValueError(f"options may not set {clash}; use the named arguments")
+
+
+@dataclass
+class CMAESState:
+    """What CMA-ES's tell changes.
+
+    Attributes:
+        es: pycma's CMAEvolutionStrategy (mean m, sigma, C, the evolution paths).
+        asked: pycma's own solutions of the pending ask (told back as they were).
+        restarts: Restarts after pycma stopped (module docstring).
+        iterations_before: pycma iterations of the earlier restarts.
+    """
+
+    es: Any
+    asked: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    restarts: int = 0
+    iterations_before: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable: pycma's object pickled into an ASCII string."""
+        return {
+            "es": base64.b64encode(pickle.dumps(self.es)).decode("ascii"),
+            "asked": [x.tolist() for x in self.asked],
+            "restarts": self.restarts,
+            "iterations_before": self.iterations_before,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CMAESState:
+        """Inverse of `to_dict` (it unpickles: load only states you wrote)."""
+        return cls(
+            es=pickle.loads(base64.b64decode(d["es"])),
+            asked=[np.asarray(x, dtype=np.float64) for x in d["asked"]],
+            restarts=int(d.get("restarts", 0)),  # absent in older states
+            iterations_before=int(d.get("iterations_before", 0)),
+        )
+
+
 class CMAES(Optimizer):
     """CMA-ES (pycma) with bounds, seeding, silence and a feasibility penalty.
 
@@ -96,14 +175,7 @@ class CMAES(Optimizer):
         dim: Number of genes.
         lower, upper: Box, default [0.001, 0.999].
         seed: Seed of the optimiser's Generator (x0 and pycma's sampler).
-        sigma0: Initial step size as a fraction of the box width (0.25).
-        popsize: lambda; None = pycma's default 4 + floor(3 ln d).
-        x0: Initial mean (d,); None = a uniform draw in the box.
-        max_iterations: pycma's maxiter; None = restart whenever pycma stops,
-            until the budget is spent. When given, the optimiser counts as
-            terminating (budget=None allowed) and pycma's stop is final.
-        options: Further pycma options (dict). Those set here (bounds, seed,
-            randn, verbosity, popsize, CMA_stds, maxiter) cannot be overridden.
+        **hyperparameters: The fields of `CMAESParams` (an unknown name raises TypeError).
     """
 
     name = "cmaes"
@@ -114,125 +186,77 @@ class CMAES(Optimizer):
         lower: Bounds = GENE_LOWER,
         upper: Bounds = GENE_UPPER,
         seed: int = 0,
-        *,
-        sigma0: float = 0.25,
-        popsize: int | None = None,
-        x0: list[float] | None = None,
-        max_iterations: int | None = None,
-        options: dict[str, Any] | None = None,
+        **hyperparameters: Any,
     ) -> None:
         super().__init__(dim, lower, upper, seed)
-        import cma  # a hard dependency; imported here to keep `import optimizers` light
+        p = self.params = CMAESParams(**hyperparameters)
+        self.sigma0, self.popsize, self.max_iterations = p.sigma0, p.popsize, p.max_iterations
+        x0 = self._uniform(1)[0] if p.x0 is None else np.asarray(p.x0)
+        if x0.shape != (self.dim,) or np.any(x0 < self.lower) or np.any(x0 > self.upper):
+            raise ValueError(f"x0 must have shape ({self.dim},) and lie in the bounds")
+        self._hyperparameters = p.to_json()
+        randn = _Randn(np.random.default_rng(self.rng.integers(2**63)))
+        self.state = CMAESState(es=self._strategy(x0, randn))
 
-        self.sigma0 = check_float("sigma0", sigma0, 0.0, low_open=True)
-        self.popsize = None if popsize is None else check_positive_int("popsize", popsize, 2)
-        self.max_iterations = (
-            None if max_iterations is None else check_positive_int("max_iterations", max_iterations)
-        )
-        if x0 is None:
-            x0_arr = self._uniform(1)[0]
-        else:
-            x0_arr = np.asarray(x0, dtype=np.float64)
-            if (
-                x0_arr.shape != (self.dim,)
-                or np.any(x0_arr < self.lower)
-                or np.any(x0_arr > self.upper)
-            ):
-                raise ValueError(f"x0 must have shape ({self.dim},) and lie in the bounds")
-        extra = dict(options or {})
-        fixed = {
-            "bounds": [self.lower.tolist(), self.upper.tolist()],
-            "CMA_stds": (self.upper - self.lower).tolist(),
-            "randn": _Randn(np.random.default_rng(self.rng.integers(2**63))),
-            "seed": math.nan,  # "do not seed np.random": our randn does the sampling
-            "verbose": -9,
-            "verb_log": 0,
-            "verb_disp": 0,
-            "verb_filenameprefix": "",
-        }
-        clash = sorted(set(extra) & (set(fixed) | {"popsize", "maxiter"}))
-        if clash:
-            raise ValueError(f"options may not set {clash}; use the named arguments")
-        opts = {**extra, **fixed}
-        if self.popsize is not None:
-            opts["popsize"] = self.popsize
-        if self.max_iterations is not None:
-            opts["maxiter"] = self.max_iterations
-        self.es = cma.CMAEvolutionStrategy(x0_arr.tolist(), self.sigma0, opts)
-        self._restart_opts = {k: v for k, v in opts.items() if k != "randn"}
-        self.restarts = 0  # restarts after pycma stopped (module docstring)
-        self._iterations_before = 0  # iterations of the earlier restarts
-        self._asked: list[npt.NDArray[np.float64]] = []
-        self._hyperparameters = {
-            "sigma0": self.sigma0,
-            "popsize": self.popsize,
-            "x0": None if x0 is None else x0_arr.tolist(),
-            "max_iterations": self.max_iterations,
-            "options": extra,
-        }
+    @property
+    def es(self) -> Any:
+        """The CMAEvolutionStrategy (pycma) of the current restart."""
+        return self.state.es
+
+    @property
+    def restarts(self) -> int:
+        """Restarts after pycma stopped."""
+        return self.state.restarts
 
     @property
     def terminates(self) -> bool:
         """True when max_iterations is set (pycma's own maxiter is huge)."""
         return self.max_iterations is not None
 
+    def _strategy(self, x0: npt.NDArray[np.float64], randn: _Randn) -> Any:
+        """A pycma CMAEvolutionStrategy at mean x0 with step sigma0 x box width."""
+        import cma  # a hard dependency; imported here to keep `import optimizers` light
+
+        opts = {
+            **self.params.options,
+            "bounds": [self.lower.tolist(), self.upper.tolist()],
+            "CMA_stds": (self.upper - self.lower).tolist(),
+            "randn": randn,
+            "seed": math.nan,  # "do not seed np.random": our randn does the sampling
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+            "verb_filenameprefix": "",
+        }
+        if self.popsize is not None:
+            opts["popsize"] = self.popsize
+        if self.max_iterations is not None:
+            opts["maxiter"] = self.max_iterations
+        return cma.CMAEvolutionStrategy(x0.tolist(), self.sigma0, opts)
+
     def _ask(self) -> npt.NDArray[np.float64]:
-        if self.max_iterations is None and self.es.countiter > 0 and self.es.stop():
-            self._restart()
-        self._asked = [np.asarray(x, dtype=np.float64) for x in self.es.ask()]
-        self.generation = self._iterations_before + int(self.es.countiter)
-        return np.array(self._asked)
-
-    def _restart(self) -> None:
-        """A fresh CMA-ES from a new uniform x0, the same step size and options.
-
-        pycma's own stop (a flat batch, tolfun, tolx, ...) would end a run long
-        before its budget; restarting keeps spending the budget on the search,
-        as every optimiser of a comparison must. The sampler continues its stream.
-        """
-        import cma
-
-        self._iterations_before += int(self.es.countiter)
-        opts = {**self._restart_opts, "randn": self.es.opts["randn"]}
-        self.es = cma.CMAEvolutionStrategy(self._uniform(1)[0].tolist(), self.sigma0, opts)
-        self.restarts += 1
+        s = self.state
+        if self.max_iterations is None and s.es.countiter > 0 and s.es.stop():
+            # pycma's stop (flat batch, tolfun, tolx) would end the run before its
+            # budget: restart from a new uniform x0; the sampler's stream goes on.
+            s.iterations_before += int(s.es.countiter)
+            s.es = self._strategy(self._uniform(1)[0], s.es.opts["randn"])
+            s.restarts += 1
+        # x_i = m + sigma B D z_i, mapped into the box by pycma's BoundTransform.
+        s.asked = [np.asarray(x, dtype=np.float64) for x in s.es.ask()]
+        self.generation = s.iterations_before + int(s.es.countiter)
+        return np.array(s.asked)
 
     def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
+        s = self.state
         # Tell pycma the very arrays it asked (the public ask may have clipped
-        # rounding-level excursions; pycma maps its own solutions back exactly).
-        self.es.tell(self._asked, penalized_losses(results).tolist())
-        self._asked = []
-        self.generation = self._iterations_before + int(self.es.countiter)
+        # rounding-level excursions), with Deb's penalised losses (pycma minimises).
+        s.es.tell(s.asked, penalized_losses(results).tolist())
+        s.asked = []
+        self.generation = s.iterations_before + int(s.es.countiter)
 
     def _stop(self) -> dict[str, Any]:
         # Without max_iterations pycma's stop triggers a restart (`_ask`), not an end.
         if self.es.countiter == 0 or self.max_iterations is None:
             return {}
-        return {str(k): _plain(v) for k, v in dict(self.es.stop()).items()}
-
-    def _state_dict(self) -> dict[str, Any]:
-        # pycma's state is a whole object; pickle it into an ASCII string so the
-        # state dict stays JSON-serialisable. Only load states you wrote.
-        return {
-            "es": base64.b64encode(pickle.dumps(self.es)).decode("ascii"),
-            "asked": [x.tolist() for x in self._asked],
-            "restarts": self.restarts,
-            "iterations_before": self._iterations_before,
-        }
-
-    def _load_state_dict(self, state: dict[str, Any]) -> None:
-        self.es = pickle.loads(base64.b64decode(state["es"]))  # only your own states
-        self._asked = [np.asarray(x, dtype=np.float64) for x in state["asked"]]
-        self.restarts = int(state.get("restarts", 0))  # absent in older states
-        self._iterations_before = int(state.get("iterations_before", 0))
-
-
-def _plain(v: Any) -> Any:
-    """A JSON-friendly copy of a pycma stop value."""
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, int | float | str | bool) or v is None:
-        return v
-    return str(v)
+        return {str(k): plain(v) for k, v in dict(self.es.stop()).items()}

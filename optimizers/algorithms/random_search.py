@@ -14,6 +14,7 @@ corrects the headline).
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -21,21 +22,81 @@ import numpy.typing as npt
 from scipy.stats import qmc
 
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.params import Params
 from optimizers.common.types import EvalResult
 from optimizers.common.validation import check_positive_int
 
-__all__ = ["RandomSearch"]
+__all__ = ["RandomSearch", "RandomSearchParams", "RandomSearchState"]
 
 METHODS = ("sobol", "lhs")
 
 
-def _engine(method: str, dim: int, seed: int) -> qmc.QMCEngine:
-    rng = np.random.default_rng(seed)
-    cls = qmc.Sobol if method == "sobol" else qmc.LatinHypercube
-    try:
-        return cls(dim, scramble=True, rng=rng)
-    except TypeError:  # scipy < 1.15 calls it `seed`
-        return cls(dim, scramble=True, seed=rng)
+@dataclass(frozen=True)
+class RandomSearchParams(Params):
+    """Random search's hyperparameters.
+
+    Attributes:
+        method: "sobol" (default) or "lhs".
+        batch_size: Points per ask (16; a power of 2 keeps Sobol' balanced).
+        n_samples: Stop after this many points (the last batch is cut to
+            fit); None = never stop by itself (a budget is then required).
+    """
+
+    method: str = "sobol"
+    batch_size: int = 16
+    n_samples: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        self._set("batch_size", check_positive_int("batch_size", self.batch_size))
+        if self.n_samples is not None:
+            self._set("n_samples", check_positive_int("n_samples", self.n_samples))
+
+
+@dataclass
+class RandomSearchState:
+    """The design: its seed and the batch sizes drawn (replayed on load).
+
+    Attributes:
+        engine_seed: Seed of the scipy QMC engine.
+        drawn: Points drawn per ask so far.
+        method: The design's method (not saved: it is a hyperparameter).
+        dim: Dimension of the design (not saved).
+        engine: The QMC engine, positioned after `drawn` points.
+    """
+
+    engine_seed: int
+    drawn: list[int] = field(default_factory=list)
+    method: str = "sobol"
+    dim: int = 1
+    engine: qmc.QMCEngine = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        rng = np.random.default_rng(self.engine_seed)
+        cls = qmc.Sobol if self.method == "sobol" else qmc.LatinHypercube
+        try:
+            self.engine = cls(self.dim, scramble=True, rng=rng)
+        except TypeError:  # scipy < 1.15 calls it `seed`
+            self.engine = cls(self.dim, scramble=True, seed=rng)
+        for n in self.drawn:  # replay the batches drawn so far
+            self._random(n)
+
+    def draw(self, n: int) -> npt.NDArray[np.float64]:
+        """The next n points of the design, (n, dim) in [0, 1)."""
+        self.drawn.append(n)
+        return self._random(n)
+
+    def _random(self, n: int) -> npt.NDArray[np.float64]:
+        with warnings.catch_warnings():
+            # Sobol' warns when a batch is not a power of 2; the sequence as a
+            # whole is still the seeded Sobol' sequence.
+            warnings.filterwarnings("ignore", message=".*balance properties.*")
+            return self.engine.random(n)
+
+    def to_dict(self) -> dict[str, Any]:
+        """{"engine_seed", "drawn"} (the engine is rebuilt from them)."""
+        return {"engine_seed": self.engine_seed, "drawn": list(self.drawn)}
 
 
 class RandomSearch(Optimizer):
@@ -45,10 +106,7 @@ class RandomSearch(Optimizer):
         dim: Number of genes.
         lower, upper: Box, default [0.001, 0.999].
         seed: Seed of the design.
-        method: "sobol" (default) or "lhs".
-        batch_size: Points per ask (16; a power of 2 keeps Sobol' balanced).
-        n_samples: Stop after this many points (the last batch is cut to
-            fit); None = never stop by itself (a budget is then required).
+        **hyperparameters: The fields of `RandomSearchParams` (unknown: TypeError).
     """
 
     name = "random"
@@ -59,25 +117,14 @@ class RandomSearch(Optimizer):
         lower: Bounds = GENE_LOWER,
         upper: Bounds = GENE_UPPER,
         seed: int = 0,
-        *,
-        method: str = "sobol",
-        batch_size: int = 16,
-        n_samples: int | None = None,
+        **hyperparameters: Any,
     ) -> None:
         super().__init__(dim, lower, upper, seed)
-        if method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-        self.method = method
-        self.batch_size = check_positive_int("batch_size", batch_size)
-        self.n_samples = None if n_samples is None else check_positive_int("n_samples", n_samples)
-        self._hyperparameters = {
-            "method": self.method,
-            "batch_size": self.batch_size,
-            "n_samples": self.n_samples,
-        }
-        self._engine_seed = int(self.rng.integers(2**63))
-        self._engine = _engine(self.method, self.dim, self._engine_seed)
-        self._drawn: list[int] = []  # batch sizes drawn so far (the state, replayed on load)
+        p = self.params = RandomSearchParams(**hyperparameters)
+        self.method, self.batch_size, self.n_samples = p.method, p.batch_size, p.n_samples
+        self._hyperparameters = p.to_json()
+        engine_seed = int(self.rng.integers(2**63))
+        self.state = RandomSearchState(engine_seed, method=p.method, dim=self.dim)
         self.phase = self.method
 
     @property
@@ -86,35 +133,25 @@ class RandomSearch(Optimizer):
         return self.n_samples is not None
 
     def _stop(self) -> dict[str, Any]:
-        if self.n_samples is not None and sum(self._drawn) >= self.n_samples:
+        if self.n_samples is not None and sum(self.state.drawn) >= self.n_samples:
             return {"n_samples": self.n_samples}
         return {}
 
-    def _draw(self, n: int) -> npt.NDArray[np.float64]:
-        with warnings.catch_warnings():
-            # Sobol' warns when a batch is not a power of 2; the sequence as a
-            # whole is still the seeded Sobol' sequence.
-            warnings.filterwarnings("ignore", message=".*balance properties.*")
-            return self._engine.random(n)
-
     def _ask(self) -> npt.NDArray[np.float64]:
+        # x = lower + (upper - lower) u, u the next batch of the design (cut to n_samples).
         n = self.batch_size
         if self.n_samples is not None:
-            n = min(n, self.n_samples - sum(self._drawn))
-        u = self._draw(n)
-        self._drawn.append(n)
-        return self.lower + (self.upper - self.lower) * u
+            n = min(n, self.n_samples - sum(self.state.drawn))
+        return self.lower + (self.upper - self.lower) * self.state.draw(n)
 
     def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
+        # No update rule: the incumbent (the base's bookkeeping) is the recommendation.
         self.generation += 1
 
-    def _state_dict(self) -> dict[str, Any]:
-        return {"engine_seed": self._engine_seed, "drawn": list(self._drawn)}
-
     def _load_state_dict(self, state: dict[str, Any]) -> None:
-        self._engine_seed = int(state["engine_seed"])
-        self._engine = _engine(self.method, self.dim, self._engine_seed)
-        self._drawn = []
-        for n in state["drawn"]:
-            self._draw(int(n))
-            self._drawn.append(int(n))
+        self.state = RandomSearchState(
+            int(state["engine_seed"]),
+            [int(n) for n in state["drawn"]],
+            method=self.method,
+            dim=self.dim,
+        )
