@@ -367,4 +367,3 @@ class Optimizer(ABC):
     def __repr__(self) -> str:
         hp = ", ".join(f"{k}={v!r}" for k, v in self._hyperparameters.items())
         return f"{type(self).__name__}(dim={self.dim}, seed={self.seed}{', ' if hp else ''}{hp})"
-

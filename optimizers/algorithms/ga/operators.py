@@ -25,7 +25,6 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------- operators
 def quantize(
     x: npt.ArrayLike,
     lower: npt.ArrayLike = GENE_LOWER,
@@ -205,6 +204,3 @@ def roulette_probabilities(
         w = m.astype(np.float64)
         total = w.sum()
     return w / total
-
-
-# --------------------------------------------------------------------------- GA
