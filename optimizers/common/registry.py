@@ -39,8 +39,8 @@ REGISTRY: dict[str, Searcher | str] = {
     "sa": SimulatedAnnealing,
     "random": RandomSearch,
     # stable-baselines3 policies: imported on first use (the `rl` extra).
-    "ppo": "optimizers.rl.sb3:PPOOptimizer",
-    "sac": "optimizers.rl.sb3:SACOptimizer",
+    "ppo": "optimizers.rl.ppo:PPOOptimizer",
+    "sac": "optimizers.rl.sac:SACOptimizer",
     "ppo-shared": "optimizers.rl.shared_policy:SharedPolicyPPO",
 }
 

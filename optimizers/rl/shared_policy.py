@@ -41,7 +41,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.rl.sb3 import PPOOptimizer, _require_sb3
+from optimizers.rl.ppo import PPOOptimizer
+from optimizers.rl.sb3 import _require_sb3
 
 _require_sb3()
 
@@ -49,8 +50,14 @@ import torch as th  # noqa: E402  (after the "install flock-opt[rl]" check)
 from gymnasium import spaces  # noqa: E402
 from stable_baselines3.common.distributions import DiagGaussianDistribution  # noqa: E402
 from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor  # noqa: E402
 from torch import nn  # noqa: E402
+
+from optimizers.rl.agent_networks import (  # noqa: E402
+    AgentFeatures,
+    PerAgentHead,
+    SharedAgentExtractor,
+)
+from optimizers.rl.params import SharedPolicyParams  # noqa: E402
 
 __all__ = [
     "AgentFeatures",
@@ -60,96 +67,6 @@ __all__ = [
     "SharedPolicyPPO",
     "agent_action_means",
 ]
-
-
-def _mlp(n_in: int, sizes: list[int], activation: type[nn.Module]) -> tuple[nn.Module, int]:
-    """Linear + activation layers n_in -> sizes[0] -> ... ; acts on the last axis."""
-    layers: list[nn.Module] = []
-    last = n_in
-    for h in sizes:
-        layers += [nn.Linear(last, h), activation()]
-        last = h
-    return nn.Sequential(*layers), last
-
-
-class AgentFeatures(BaseFeaturesExtractor):
-    """Keep the per-agent observation as it is: (B, N, F) -> (B, N, F).
-
-    SB3's default FlattenExtractor would mix the agents into one (B, N F)
-    vector; the shared policy needs the rows. `features_dim` is F, the
-    features of one agent.
-
-    Args:
-        observation_space: Box of shape (N, F).
-    """
-
-    def __init__(self, observation_space: spaces.Box) -> None:
-        if len(observation_space.shape) != 2:
-            raise ValueError(
-                f"the per-agent observation must have shape (N, F), got {observation_space.shape}"
-            )
-        super().__init__(observation_space, features_dim=int(observation_space.shape[1]))
-
-    def forward(self, observations: th.Tensor) -> th.Tensor:
-        """Return the observations (B, N, F) unchanged."""
-        return observations
-
-
-class SharedAgentExtractor(nn.Module):
-    """Actor latents per agent and a critic latent pooled over agents.
-
-    Args:
-        n_features: F, features of one agent.
-        pi_arch: Hidden sizes of phi (the actor's per-agent MLP).
-        vf_arch: Hidden sizes of the critic: psi is the first layer, applied to
-            each agent, then the mean over agents, then the remaining layers.
-        activation_fn: Activation class (SB3's default for PPO: Tanh).
-
-    Attributes:
-        latent_dim_pi: H, the last size of pi_arch (F if empty).
-        latent_dim_vf: The critic latent size.
-    """
-
-    def __init__(
-        self,
-        n_features: int,
-        pi_arch: list[int],
-        vf_arch: list[int],
-        activation_fn: type[nn.Module],
-    ) -> None:
-        super().__init__()
-        self.policy_net, self.latent_dim_pi = _mlp(n_features, pi_arch, activation_fn)
-        self.value_encoder, enc = _mlp(n_features, vf_arch[:1], activation_fn)
-        self.value_net, self.latent_dim_vf = _mlp(enc, vf_arch[1:], activation_fn)
-
-    def forward(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """(B, N, F) -> (actor latents (B, N, H), critic latents (B, H'))."""
-        return self.forward_actor(features), self.forward_critic(features)
-
-    def forward_actor(self, features: th.Tensor) -> th.Tensor:
-        """(B, N, F) -> (B, N, H): phi applied to each agent's row."""
-        return self.policy_net(features)
-
-    def forward_critic(self, features: th.Tensor) -> th.Tensor:
-        """(B, N, F) -> (B, H'): rho(mean over agents of psi(o_i)), permutation-invariant."""
-        return self.value_net(self.value_encoder(features).mean(dim=-2))
-
-
-class PerAgentHead(nn.Module):
-    """The action mean of every agent: (B, N, H) -> (B, N K), one shared Linear(H, K).
-
-    Args:
-        latent_dim: H.
-        n_weights: K, weights per agent.
-    """
-
-    def __init__(self, latent_dim: int, n_weights: int) -> None:
-        super().__init__()
-        self.linear = nn.Linear(latent_dim, n_weights)
-
-    def forward(self, latent: th.Tensor) -> th.Tensor:
-        """(B, N, H) -> (B, N K), row-major (agent-major) as SB3 flattens (N, K)."""
-        return self.linear(latent).flatten(start_dim=-2)
 
 
 class SharedAgentPolicy(ActorCriticPolicy):
@@ -309,40 +226,20 @@ class SharedPolicyPPO(PPOOptimizer):
     """optimizers.rl's PPO baseline with `SharedAgentPolicy` (per-agent envs only).
 
     Everything else (budget in episodes, history rows, checkpoints, model.zip,
-    x = the mean deterministic action) is PPOOptimizer's. Hyperparameters as
-    PPOOptimizer (`net_arch` sets phi and the critic), plus:
-
-    Args:
-        *args: PPOOptimizer's positional arguments (dim, lower, upper, seed).
-        policy_kwargs: Further SharedAgentPolicy arguments, e.g.
-            {"action_bias_init": [0.19, 0.895, 0.999], "log_std_init": -2.0}.
-        **kwargs: PPOOptimizer's keyword arguments.
+    x = the mean deterministic action) is PPOOptimizer's. Hyperparameters:
+    `SharedPolicyParams`, PPOOptimizer's (`net_arch` sets phi and the critic)
+    plus `policy_kwargs`, further SharedAgentPolicy arguments, e.g.
+    {"action_bias_init": [0.19, 0.895, 0.999], "log_std_init": -2.0}.
     """
 
     name = "ppo-shared"
+    Params = SharedPolicyParams
 
-    def __init__(self, *args: Any, policy_kwargs: dict[str, Any] | None = None, **kwargs: Any):
-        super().__init__(*args, **kwargs)
-        if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
-            raise ValueError(f"policy_kwargs must be a dict, got {policy_kwargs!r}")
-        self.policy_kwargs = dict(policy_kwargs or {})
-        self._hyperparameters["policy_kwargs"] = dict(self.policy_kwargs)
-
-    def _make_model(self, env: Any, total_steps: int, steps_per_episode: int) -> Any:
-        from stable_baselines3 import PPO
-
+    def _policy(self, env: Any) -> tuple[Any, dict[str, Any]]:
         if len(env.action_space.shape) != 2:
             raise ValueError(
                 "ppo-shared needs a per-agent env (action (N, K)), e.g. "
                 f"Flock-Metric-PerAgent-v0; got action shape {env.action_space.shape}"
             )
-        kwargs = {
-            "learning_rate": self.learning_rate,
-            "seed": self.seed,
-            "device": "cpu",
-            "verbose": 0,
-            **self._model_kwargs(steps_per_episode, total_steps),
-            **self.algo_kwargs,
-            "policy_kwargs": {"net_arch": list(self.net_arch), **self.policy_kwargs},
-        }
-        return PPO(SharedAgentPolicy, env, **kwargs)
+        kwargs = {"net_arch": list(self.params.net_arch), **self.params.policy_kwargs}
+        return SharedAgentPolicy, kwargs
