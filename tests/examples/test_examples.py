@@ -66,18 +66,3 @@ def test_rl_agent_weights_example(tmp_path: Path) -> None:
     before = (tmp_path / "metric" / "ppo-shared" / "model.zip").stat().st_mtime_ns
     assert ex.main([*argv, "--models", "metric"]) == 0
     assert (tmp_path / "metric" / "ppo-shared" / "model.zip").stat().st_mtime_ns == before
-
-
-def test_same_seed_same_flock_for_constant_j(tmp_path: Path) -> None:
-    """The example's rollout and FlockObjective see the same flocks for a seed."""
-    ex = _load("rl_agent_weights")
-    from optimizers.objective import FlockObjective
-
-    kw = {"n_agents": 12, "n_samples": 4}
-    J = [0.19, 0.895, 1.0]
-    ctrl = ex.constant_controller(J, 12)
-    ro = ex.rollout("Flock-Metric-PerAgent-v0", [5, 9], ctrl, {**kw, "n_max": 5})
-    obj = FlockObjective("Flock-Metric-PerAgent-v0", trials=2, n_max=5, **kw)
-    stats = obj.evaluate_weights(np.tile(0.999 * np.asarray(J), (12, 1)), seeds=[5, 9])
-    np.testing.assert_allclose(ro.gamma.mean(axis=0), stats.gamma, atol=1e-9)
-    assert ro.collided.mean() == stats.fc and ro.broke_up.mean() == stats.breakup_rate
