@@ -57,8 +57,8 @@ import numpy as np
 import numpy.typing as npt
 
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params, plain
-from optimizers.common.types import EvalResult
 from optimizers.common.validation import check_float, check_positive_int
 
 __all__ = ["CMAES", "CMAESParams", "CMAESState", "penalized_losses"]

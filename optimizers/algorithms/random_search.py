@@ -22,8 +22,8 @@ import numpy.typing as npt
 from scipy.stats import qmc
 
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params
-from optimizers.common.types import EvalResult
 from optimizers.common.validation import check_positive_int
 
 __all__ = ["RandomSearch", "RandomSearchParams", "RandomSearchState"]

@@ -50,8 +50,8 @@ import numpy as np
 import numpy.typing as npt
 
 from optimizers.common.bounds import GENE_LOWER, GENE_UPPER, Bounds, as_bounds, check_box
+from optimizers.common.eval_result import EvalResult
 from optimizers.common.incumbent import Incumbent
-from optimizers.common.types import EvalResult
 
 # The box helpers live in optimizers.common.bounds; they stay importable from here.
 __all__ = ["GENE_LOWER", "GENE_UPPER", "Bounds", "Optimizer", "as_bounds", "check_box"]

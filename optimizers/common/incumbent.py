@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.common.types import EvalResult
+from optimizers.common.eval_result import EvalResult
 
 __all__ = ["Incumbent"]
 

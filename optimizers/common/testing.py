@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.common.types import EvalResult
+from optimizers.common.eval_result import EvalResult
 
 __all__ = ["QuadraticObjective"]
 

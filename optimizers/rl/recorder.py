@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.common.types import EvalResult
+from optimizers.common.eval_result import EvalResult
 from optimizers.evaluation.stats import dropped_as_isotropic
 
 __all__ = ["EpisodeRecorder"]

@@ -60,7 +60,7 @@ from optimizers.algorithms.ga.params import GAParams
 from optimizers.algorithms.ga.selection import ask_selection, tell_selection
 from optimizers.algorithms.ga.state import GAState
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
-from optimizers.common.types import EvalResult
+from optimizers.common.eval_result import EvalResult
 
 __all__ = ["GA", "GAParams"]
 

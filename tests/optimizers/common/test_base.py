@@ -1,4 +1,5 @@
-"""state_dict round trips, determinism, and the contract's bad-input errors."""
+"""The Optimizer contract (optimizers.common.base) for every ask/tell optimiser: state_dict
+round trips, determinism, and the bad-input errors."""
 
 from __future__ import annotations
 
@@ -8,14 +9,11 @@ import numpy as np
 import pytest
 
 from optimizers import (
-    REGISTRY,
     EvalResult,
     Optimizer,
-    available,
     make_optimizer,
     optimize,
     optimizer_from_state_dict,
-    register,
     trial_seeds,
 )
 from optimizers.common.testing import QuadraticObjective
@@ -185,36 +183,3 @@ def test_bad_constructor_arguments() -> None:
         make_optimizer("nope", 3)
     with pytest.raises(RuntimeError, match="before any result"):
         make_optimizer("sa", 3).recommend()
-
-
-def test_registry_register_and_lazy_entries() -> None:
-    assert set(NAMES) <= set(available())
-    with pytest.raises(ValueError, match="already registered"):
-        register("ga", "optimizers.algorithms.sa:SimulatedAnnealing")
-    with pytest.raises(ValueError, match="module:Class"):
-        register("x", "no_colon")
-    with pytest.raises(ValueError, match="Optimizer subclass"):
-        register("x", int)  # type: ignore[arg-type]
-    try:
-        register("lazy-sa", "optimizers.algorithms.sa:SimulatedAnnealing")
-        opt = make_optimizer("lazy-sa", 3, n_chains=2)
-        assert opt.name == "sa" and opt.n_chains == 2
-    finally:
-        REGISTRY.pop("lazy-sa", None)
-
-
-def test_eval_result_validation() -> None:
-    with pytest.raises(ValueError, match="finite"):
-        EvalResult(fitness=float("nan"), feasible=True)
-    with pytest.raises(ValueError, match="length"):
-        EvalResult(0.5, True, (0.5, 0.5), (False,), (False, False), (1, 2), 2)
-    with pytest.raises(ValueError, match="feasible"):
-        EvalResult(0.5, True, (0.5,), (True,), (False,), (1,), 1)
-    r = EvalResult.from_trials([0.4, np.nan, 0.6], [0, 0, 0], [0, 1, 0], [5, 6, 7])
-    # The all-dropped trial counts as 1/3 (isotropy), as in FlockObjective.
-    assert r.fitness == pytest.approx((0.4 + 1 / 3 + 0.6) / 3)
-    assert not r.feasible and r.violations == 1
-    assert r.episodes == 3 and r.seeds == (5, 6, 7)
-    back = EvalResult.from_dict(json.loads(json.dumps(r.to_dict())))
-    assert back.fitness == r.fitness and back.seeds == r.seeds and np.isnan(back.gammas[1])
-    assert EvalResult.from_trials([np.nan], [0], [0], [1]).fitness == pytest.approx(1 / 3)
