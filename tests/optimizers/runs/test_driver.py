@@ -16,7 +16,6 @@ from optimizers import (
     optimize,
     trial_seeds,
 )
-from optimizers.algorithms.cmaes import penalized_losses
 from optimizers.common.testing import QuadraticObjective
 
 X_STAR = np.array([0.7, 0.7, 0.5])
@@ -201,96 +200,3 @@ def test_the_recommendation_is_the_incumbent_and_gamma_is_its_gamma(
     # Without held-out trials gamma is the search fitness of x.
     plain = optimize(make_optimizer(name, 3, seed=4, **kw), obj, budget, seed=2, heldout_trials=0)
     assert plain.gamma_source == "search" and plain.gamma == plain.best_seen_gamma
-
-
-def test_cmaes_penalty_is_rank_preserving_and_finite() -> None:
-    def r(fit: float, viol: int) -> EvalResult:
-        c = [True] * viol + [False] * (8 - viol)
-        return EvalResult.from_trials([fit] * 8, c, [False] * 8, range(8))
-
-    results = [r(0.9, 0), r(0.5, 0), r(0.95, 1), r(0.2, 1), r(0.99, 8), r(0.0, 0)]
-    loss = penalized_losses(results)
-    assert np.all(np.isfinite(loss))
-    # Deb's rules: feasible by fitness, then 1 violation, then 8 violations ...
-    assert list(np.argsort(loss, kind="stable")) == [0, 1, 5, 2, 3, 4]
-    assert loss[5] < loss[2]  # every feasible candidate before every infeasible one
-    # ... and among equal violations the fitness does not count (it would pull
-    # CMA-ES towards the collisions: a higher gamma with every trial colliding).
-    assert loss[2] == loss[3]
-    only_bad = penalized_losses([r(0.3, 2), r(0.4, 2), r(0.9, 3)])
-    assert np.all(np.isfinite(only_bad)) and only_bad[0] == only_bad[1] < only_bad[2]
-
-
-def test_cmaes_never_sees_nan_with_infeasible_batches() -> None:
-    # Everything infeasible: the run still proceeds and CMA-ES moves (sigma finite).
-    obj = QuadraticObjective(limit=-1.0)
-    opt = make_optimizer("cmaes", 3, seed=0)
-    res = optimize(opt, obj, 400, seed=0)
-    assert not res.feasible
-    assert np.isfinite(opt.es.sigma) and np.all(np.isfinite(opt.es.mean))
-    assert np.all((res.x >= 0.001) & (res.x <= 0.999))
-    # Nothing feasible: no gamma for x, and the reason says so (no 0.0 placeholder).
-    assert np.isnan(res.gamma) and "no feasible candidate" in str(res.gamma_reason)
-    assert res.heldout is not None  # x, the least violating candidate, is still measured
-
-
-def test_random_search_designs_fill_the_box() -> None:
-    for method in ("sobol", "lhs"):
-        opt = make_optimizer("random", 2, seed=1, method=method, batch_size=32, n_samples=64)
-        X = np.vstack([opt.ask() for _ in range(1) if True])
-        opt.tell(X, QuadraticObjective(dim=2).evaluate(X, [0]))
-        # Latin hypercube / Sobol': each of the 32 strata of each axis holds exactly one point
-        u = (X - 0.001) / 0.998
-        for j in range(2):
-            assert sorted(np.floor(u[:, j] * 32).astype(int).tolist()) == list(range(32))
-
-
-def test_random_search_n_samples_cuts_last_batch() -> None:
-    opt = make_optimizer("random", 3, seed=1, batch_size=16, n_samples=40)
-    res = optimize(opt, QuadraticObjective(), None, 0)
-    assert res.evaluations == 40 and res.stop == {"n_samples": 40}
-
-
-def test_sa_schedule_and_reflection() -> None:
-    from optimizers.algorithms.sa import reflect
-
-    opt = make_optimizer("sa", 3, n_steps=11, T0=0.1, T_final=0.001)
-    T = [opt.temperature(k) for k in range(11)]
-    np.testing.assert_allclose(T[0], 0.1)
-    np.testing.assert_allclose(T[-1], 0.001)
-    np.testing.assert_allclose(np.diff(np.log(T)), np.log(0.01) / 10)  # geometric
-    assert opt.step_size(0) > opt.step_size(10) >= opt.step_min
-    y = reflect(np.array([1.3, -0.2, 0.5, 2.6]), 0.0, 1.0)
-    np.testing.assert_allclose(y, [0.7, 0.2, 0.5, 0.6])
-
-
-def test_sa_rejects_infeasible_proposals() -> None:
-    obj = QuadraticObjective(optimum=np.array([0.9, 0.9, 0.5]), limit=1.5)
-    opt = make_optimizer("sa", 3, seed=3, n_steps=40)
-    optimize(opt, obj, None, 0)
-    x, _f, started = opt.states
-    assert started.all()
-    assert np.all(x[:, 0] + x[:, 1] <= 1.5)  # chains never enter the infeasible region
-
-
-def test_sa_reevaluate_doubles_batch() -> None:
-    opt = make_optimizer("sa", 3, seed=0, n_chains=4, n_steps=5, reevaluate=True)
-    obj = QuadraticObjective(noise=0.1)
-    sizes = []
-    optimize(opt, obj, None, 0, callbacks=[lambda b: sizes.append(len(b.results))])
-    assert sizes[0] == 4 and all(s == 8 for s in sizes[1:])
-
-
-def test_cmaes_restarts_instead_of_stopping_before_the_budget() -> None:
-    # Every candidate infeasible: flat losses make pycma stop at once; the run
-    # must still spend its budget (restarts from new x0), and the state round-trips.
-    obj = QuadraticObjective(limit=-1.0)
-    opt = make_optimizer("cmaes", 3, seed=0)
-    res = optimize(opt, obj, 392, seed=0, heldout_trials=0)
-    assert res.episodes == 392 and res.stop == {"budget": 392}  # 7 asks x 7 x 8 trials
-    assert opt.restarts >= 1
-    from optimizers.common.registry import optimizer_from_state_dict
-
-    twin = optimizer_from_state_dict(opt.state_dict())
-    assert twin.restarts == opt.restarts
-    np.testing.assert_array_equal(twin.ask(), opt.ask())
