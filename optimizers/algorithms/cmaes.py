@@ -1,20 +1,9 @@
 """CMA-ES through pycma's ask/tell (`cma.CMAEvolutionStrategy`), maximising fitness.
 
-pycma minimises, so each candidate is told the loss
-
-    loss_i = -fitness_i              if i is feasible,
-    loss_i = W + 1 + v_i             otherwise,
-
-where W = max(loss of the feasible candidates of the batch) (0 if none) and
-v_i is the number of violated trials (collided or broke up). These are Deb's
-feasibility rules (Deb 2000): every infeasible candidate ranks below every
-feasible one, and among infeasible ones only the violation counts, fewer
-ranking higher; their fitness does not. (An earlier version broke ties
-between equal violations by fitness. On the flock that drove CMA-ES into the
-collision regime: with every trial colliding, a higher gamma came with less
-separation, J3 went to 0 and no feasible candidate was ever found. With
-equal losses pycma sees a flat batch and widens its step instead.) The loss
-is always finite: pycma would silently replace NaN by the median.
+pycma minimises: each candidate is told a loss by Deb's feasibility rules
+(`optimizers.algorithms.feasibility.penalized_losses`): every infeasible
+candidate ranks below every feasible one, and among infeasible ones only the
+number of violated trials counts.
 
 pycma's update (for the record; pycma does it, see `cma.purecma`):
     x_i = m + sigma * B D z_i,  z_i ~ N(0, I)            sample (ask)
@@ -56,6 +45,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from optimizers.algorithms.feasibility import penalized_losses
 from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
 from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params, plain
@@ -76,23 +66,6 @@ class _Randn:
 
     def __call__(self, *shape: int) -> npt.NDArray[np.float64]:
         return self.rng.standard_normal(shape)
-
-
-def penalized_losses(results: list[EvalResult]) -> npt.NDArray[np.float64]:
-    """The losses told to pycma: Deb's feasibility rules (module docstring).
-
-    Args:
-        results: n EvalResults of one batch.
-
-    Returns:
-        (n,) finite float64 losses (lower is better).
-    """
-    feas = [-r.fitness for r in results if r.feasible]
-    worst = max(feas) if feas else 0.0
-    out = np.empty(len(results))
-    for i, r in enumerate(results):
-        out[i] = -r.fitness if r.feasible else worst + 1.0 + r.violations
-    return out
 
 
 @dataclass(frozen=True)

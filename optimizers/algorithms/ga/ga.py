@@ -1,12 +1,9 @@
 """The paper's genetic algorithm (Appendix A; SPEC section 8) as an ask/tell state machine.
 
-Genes: J_k in [lower, upper] = [0.001, 0.999], on a grid of step 0.001
-(`resolution`): every candidate the GA proposes is quantised,
-    q(x) = clip(round(x / 0.001) * 0.001, lower, upper).
-Fitness: the mean gamma(1) over the trials of one evaluation; a candidate is
-feasible iff no trial collided or broke up, and infeasible candidates are
-discarded wherever the appendix says "if and only if no collision". The GA
-MAXIMISES fitness.
+Genes lie on the grid of step `resolution` (0.001) in [lower, upper]
+(`operators.quantize`); a candidate is feasible iff no trial collided or broke
+up, and infeasible ones are discarded wherever the appendix says "if and only
+if no collision". The GA MAXIMISES the fitness (mean gamma(1) over trials).
 
 One run (paper defaults G = 25, |U| = 10, gamma_max0 = 0.5, |E| = 1,
 |I_s| = 2, |I_a| = 1):
@@ -50,9 +47,9 @@ import numpy as np
 import numpy.typing as npt
 
 from optimizers.algorithms.ga.operators import (
-    _grid_uniform,
     crossover,
     global_mutation,
+    grid_uniform,
     local_mutation,
     quantize,
 )
@@ -69,10 +66,7 @@ class GA(Optimizer):
     """The paper's GA (module docstring has the procedure step by step).
 
     Args:
-        dim: Number of genes (3 metric, 4 topological).
-        lower: Lower gene bound, default 0.001.
-        upper: Upper gene bound, default 0.999.
-        seed: Seed of the GA's Generator.
+        dim, lower, upper, seed: As for every Optimizer (dim 3 metric, 4 topological).
         **hyperparameters: The fields of `GAParams` (an unknown name raises TypeError).
 
     Attributes:
@@ -125,7 +119,7 @@ class GA(Optimizer):
     def _ask(self) -> npt.NDArray[np.float64]:
         p, s, rng, lo, hi = self.params, self.state, self.rng, self.lower, self.upper
         if self.phase == "init":  # (i) uniform grid draws
-            X = _grid_uniform(rng, lo, hi, p.resolution, (p.init_batch, self.dim))
+            X = grid_uniform(rng, lo, hi, p.resolution, (p.init_batch, self.dim))
             s.meta = {}
         elif self.phase == "crossover":  # (c) one-locus swaps of pairs a != b of U
             X = np.array([child for _ in range(p.crossover_pairs)

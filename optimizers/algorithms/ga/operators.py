@@ -18,6 +18,7 @@ from optimizers.common.base import GENE_LOWER, GENE_UPPER
 __all__ = [
     "crossover",
     "global_mutation",
+    "grid_uniform",
     "linear_scaling",
     "local_mutation",
     "quantize",
@@ -52,7 +53,7 @@ def quantize(
     return np.clip(q, lower, upper)
 
 
-def _grid_uniform(
+def grid_uniform(
     rng: np.random.Generator,
     lower: npt.NDArray[np.float64],
     upper: npt.NDArray[np.float64],
@@ -137,7 +138,7 @@ def global_mutation(
     lo = np.broadcast_to(np.asarray(lower, dtype=np.float64), y.shape)
     hi = np.broadcast_to(np.asarray(upper, dtype=np.float64), y.shape)
     k = int(rng.integers(y.size))
-    y[k] = _grid_uniform(rng, lo[k : k + 1], hi[k : k + 1], resolution, 1)[0]
+    y[k] = grid_uniform(rng, lo[k : k + 1], hi[k : k + 1], resolution, 1)[0]
     return y, k
 
 
