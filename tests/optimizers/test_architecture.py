@@ -45,3 +45,51 @@ def test_reproduce_target_recipe():
     for name, module in ALL_TARGETS.items():
         assert callable(importlib.import_module(module).run), name
         assert name in ROWS, name
+
+
+# ------------------------------------------------------------- the size rule
+PACKAGE = DOC.parents[1] / "optimizers"
+#: Longest function allowed (lines, decorators excluded), docs/ARCHITECTURE.md's rule.
+MAX_FUNCTION_LINES = 80
+#: Longest file allowed per folder: an algorithm file is about 200 lines (its
+#: update rule in docstrings and comments included), other files have one purpose.
+MAX_FILE_LINES = {"algorithms": 250, "common": 400, "rl": 300, "cli": 250}
+#: Folders not yet held to the rule, and why (each is another helper's this session).
+EXEMPT = {
+    "anytime": "issue 12: s5-anytime's folder; run_one is 89 lines",
+    "evaluation": "issue 12: s5-layout's folder (backends.py 403 lines), being moved",
+    "nu": "issue 12: s5-layout's folder (run_nu 114, analyse 95 lines), being moved",
+    "reproduce": "issue 12: s5-layout splits report.py (1,104 lines) and common.py (799)",
+    "runs": "issue 12: s5-layout's folder (driver.optimize 86, replay.evaluate 82 lines)",
+    "objective.py": "issue 12: s5-layout moves it into evaluation/ (519 lines)",
+}
+
+
+def _sources() -> list[Path]:
+    return sorted(
+        p for p in PACKAGE.rglob("*.py")
+        if p.relative_to(PACKAGE).parts[0] not in EXEMPT
+    )  # fmt: skip
+
+
+def test_no_function_over_80_lines() -> None:
+    import ast
+
+    long = []
+    for path in _sources():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = node.end_lineno - node.lineno + 1  # type: ignore[operator]
+                if n > MAX_FUNCTION_LINES:
+                    long.append(f"{path.relative_to(PACKAGE)}:{node.name} ({n} lines)")
+    assert not long, long
+
+
+def test_files_of_the_ruled_folders_are_small() -> None:
+    big = []
+    for path in _sources():
+        folder = path.relative_to(PACKAGE).parts[0]
+        n = len(path.read_text(encoding="utf-8").splitlines())
+        if n > MAX_FILE_LINES.get(folder, 400):
+            big.append(f"{path.relative_to(PACKAGE)} ({n} lines)")
+    assert not big, big
