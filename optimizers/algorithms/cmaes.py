@@ -46,7 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from optimizers.algorithms.feasibility import penalized_losses
-from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.base import Optimizer
 from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params, plain
 from optimizers.common.validation import check_float, check_positive_int
@@ -153,23 +153,16 @@ class CMAES(Optimizer):
 
     name = "cmaes"
 
-    def __init__(
-        self,
-        dim: int = 3,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        super().__init__(dim, lower, upper, seed)
-        p = self.params = CMAESParams(**hyperparameters)
-        self.sigma0, self.popsize, self.max_iterations = p.sigma0, p.popsize, p.max_iterations
+    Params = CMAESParams
+
+    def _init(self) -> CMAESState:
+        # x0 first, then the sampler's seed: both from the optimiser's Generator.
+        p = self.params
         x0 = self._uniform(1)[0] if p.x0 is None else np.asarray(p.x0)
         if x0.shape != (self.dim,) or np.any(x0 < self.lower) or np.any(x0 > self.upper):
             raise ValueError(f"x0 must have shape ({self.dim},) and lie in the bounds")
-        self._hyperparameters = p.to_json()
         randn = _Randn(np.random.default_rng(self.rng.integers(2**63)))
-        self.state = CMAESState(es=self._strategy(x0, randn))
+        return CMAESState(es=self._strategy(x0, randn))
 
     @property
     def es(self) -> Any:
@@ -184,7 +177,7 @@ class CMAES(Optimizer):
     @property
     def terminates(self) -> bool:
         """True when max_iterations is set (pycma's own maxiter is huge)."""
-        return self.max_iterations is not None
+        return self.params.max_iterations is not None
 
     def _strategy(self, x0: npt.NDArray[np.float64], randn: _Randn) -> Any:
         """A pycma CMAEvolutionStrategy at mean x0 with step sigma0 x box width."""
@@ -201,15 +194,15 @@ class CMAES(Optimizer):
             "verb_disp": 0,
             "verb_filenameprefix": "",
         }
-        if self.popsize is not None:
-            opts["popsize"] = self.popsize
-        if self.max_iterations is not None:
-            opts["maxiter"] = self.max_iterations
-        return cma.CMAEvolutionStrategy(x0.tolist(), self.sigma0, opts)
+        if self.params.popsize is not None:
+            opts["popsize"] = self.params.popsize
+        if self.params.max_iterations is not None:
+            opts["maxiter"] = self.params.max_iterations
+        return cma.CMAEvolutionStrategy(x0.tolist(), self.params.sigma0, opts)
 
     def _ask(self) -> npt.NDArray[np.float64]:
         s = self.state
-        if self.max_iterations is None and s.es.countiter > 0 and s.es.stop():
+        if self.params.max_iterations is None and s.es.countiter > 0 and s.es.stop():
             # pycma's stop (flat batch, tolfun, tolx) would end the run before its
             # budget: restart from a new uniform x0; the sampler's stream goes on.
             s.iterations_before += int(s.es.countiter)
@@ -230,6 +223,6 @@ class CMAES(Optimizer):
 
     def _stop(self) -> dict[str, Any]:
         # Without max_iterations pycma's stop triggers a restart (`_ask`), not an end.
-        if self.es.countiter == 0 or self.max_iterations is None:
+        if self.es.countiter == 0 or self.params.max_iterations is None:
             return {}
         return {str(k): plain(v) for k, v in dict(self.es.stop()).items()}

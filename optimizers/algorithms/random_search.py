@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import qmc
 
-from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.base import Optimizer
 from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params
 from optimizers.common.validation import check_positive_int
@@ -111,37 +111,28 @@ class RandomSearch(Optimizer):
 
     name = "random"
 
-    def __init__(
-        self,
-        dim: int = 3,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        super().__init__(dim, lower, upper, seed)
-        p = self.params = RandomSearchParams(**hyperparameters)
-        self.method, self.batch_size, self.n_samples = p.method, p.batch_size, p.n_samples
-        self._hyperparameters = p.to_json()
+    Params = RandomSearchParams
+
+    def _init(self) -> RandomSearchState:
+        self.phase = self.params.method
         engine_seed = int(self.rng.integers(2**63))
-        self.state = RandomSearchState(engine_seed, method=p.method, dim=self.dim)
-        self.phase = self.method
+        return RandomSearchState(engine_seed, method=self.params.method, dim=self.dim)
 
     @property
     def terminates(self) -> bool:
         """True iff n_samples is set."""
-        return self.n_samples is not None
+        return self.params.n_samples is not None
 
     def _stop(self) -> dict[str, Any]:
-        if self.n_samples is not None and sum(self.state.drawn) >= self.n_samples:
-            return {"n_samples": self.n_samples}
+        if self.params.n_samples is not None and sum(self.state.drawn) >= self.params.n_samples:
+            return {"n_samples": self.params.n_samples}
         return {}
 
     def _ask(self) -> npt.NDArray[np.float64]:
         # x = lower + (upper - lower) u, u the next batch of the design (cut to n_samples).
-        n = self.batch_size
-        if self.n_samples is not None:
-            n = min(n, self.n_samples - sum(self.state.drawn))
+        n = self.params.batch_size
+        if self.params.n_samples is not None:
+            n = min(n, self.params.n_samples - sum(self.state.drawn))
         return self.lower + (self.upper - self.lower) * self.state.draw(n)
 
     def _tell(self, candidates: npt.NDArray[np.float64], results: list[EvalResult]) -> None:
@@ -152,6 +143,6 @@ class RandomSearch(Optimizer):
         self.state = RandomSearchState(
             int(state["engine_seed"]),
             [int(n) for n in state["drawn"]],
-            method=self.method,
+            method=self.params.method,
             dim=self.dim,
         )

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.base import Optimizer
 from optimizers.common.eval_result import EvalResult
 from optimizers.common.params import Params
 from optimizers.common.validation import check_float, check_positive_int
@@ -158,25 +158,19 @@ class SimulatedAnnealing(Optimizer):
         lower, upper: Box, default [0.001, 0.999].
         seed: Seed of the optimiser's Generator.
         **hyperparameters: The fields of `SAParams` (an unknown name raises TypeError).
+
+    Attributes:
+        params: The SAParams.
+        state: The SAState (the chains).
     """
 
     name = "sa"
 
-    def __init__(
-        self,
-        dim: int = 3,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        super().__init__(dim, lower, upper, seed)
-        self.params = SAParams(**hyperparameters)
-        self.n_chains, self.n_steps = self.params.n_chains, self.params.steps
-        self.step_min = self.params.step_min
-        self._hyperparameters = self.params.to_json()
-        self.state = SAState.initial(self.n_chains, self.dim)
+    Params = SAParams
+
+    def _init(self) -> SAState:
         self.phase = "anneal"
+        return SAState.initial(self.params.n_chains, self.dim)
 
     @property
     def terminates(self) -> bool:
@@ -185,7 +179,7 @@ class SimulatedAnnealing(Optimizer):
 
     def temperature(self, k: int) -> float:
         """T_k of the geometric schedule."""
-        p, n = self.params, self.n_steps
+        p, n = self.params, self.params.steps
         return p.T0 if n == 1 else p.T0 * (p.T_final / p.T0) ** (min(k, n - 1) / (n - 1))
 
     def step_size(self, k: int) -> float:
@@ -201,15 +195,16 @@ class SimulatedAnnealing(Optimizer):
         return self.state.x.copy(), self.state.f.copy(), self.state.started.copy()
 
     def _stop(self) -> dict[str, Any]:
-        return {"n_steps": self.n_steps} if self.generation >= self.n_steps else {}
+        n = self.params.steps
+        return {"n_steps": n} if self.generation >= n else {}
 
     def _ask(self) -> npt.NDArray[np.float64]:
         s, k = self.state, self.generation
         # y = reflect(x + sigma_k w z), z ~ N(0, I); a chain not started draws uniformly.
-        z = self.rng.standard_normal((self.n_chains, self.dim))
+        z = self.rng.standard_normal((self.params.n_chains, self.dim))
         walk = reflect(s.x + self.step_size(k) * (self.upper - self.lower) * z,
                        self.lower, self.upper)  # fmt: skip
-        fresh = self._uniform(self.n_chains)
+        fresh = self._uniform(self.params.n_chains)
         s.proposals = np.where(s.started[:, None], walk, fresh)
         # With reevaluate, the started chains' current states go first, on the same seeds.
         rows = np.flatnonzero(s.started) if self.params.reevaluate else np.zeros(0, np.int64)
@@ -223,8 +218,8 @@ class SimulatedAnnealing(Optimizer):
         f_cur, cur_ok = s.f.copy(), s.started.copy()
         for row, chain in enumerate(s.current_rows):
             f_cur[chain], cur_ok[chain] = results[row].fitness, results[row].feasible
-        u = self.rng.random(self.n_chains)
-        for i in range(self.n_chains):
+        u = self.rng.random(self.params.n_chains)
+        for i in range(self.params.n_chains):
             r = results[n_cur + i]
             if not r.feasible:
                 # Rejected; a re-evaluated current state keeps its new fitness.

@@ -52,12 +52,13 @@ import numpy.typing as npt
 from optimizers.common.bounds import GENE_LOWER, GENE_UPPER, Bounds, as_bounds, check_box
 from optimizers.common.eval_result import EvalResult
 from optimizers.common.incumbent import Incumbent
+from optimizers.common.search import BoxSearch
 
 # The box helpers live in optimizers.common.bounds; they stay importable from here.
 __all__ = ["GENE_LOWER", "GENE_UPPER", "Bounds", "Optimizer", "as_bounds", "check_box"]
 
 
-class Optimizer(ABC):
+class Optimizer(BoxSearch, ABC):
     """Batch ask/tell optimiser that MAXIMISES fitness over a box.
 
     Args:
@@ -66,6 +67,7 @@ class Optimizer(ABC):
         upper: Upper bounds, scalar or (d,); default 0.999; lower < upper.
         seed: Non-negative integer seed of the optimiser's own Generator
             (trial seeds are the driver's business, not the optimiser's).
+        **hyperparameters: The fields of the class's `Params` (`BoxSearch`).
 
     Attributes:
         name: Registry name (class attribute).
@@ -87,12 +89,13 @@ class Optimizer(ABC):
 
     def __init__(
         self,
-        dim: int,
+        dim: int = 3,
         lower: Bounds = GENE_LOWER,
         upper: Bounds = GENE_UPPER,
         seed: int = 0,
+        **hyperparameters: Any,
     ) -> None:
-        self.dim, self.lower, self.upper, self.seed = check_box(dim, lower, upper, seed)
+        super().__init__(dim, lower, upper, seed, **hyperparameters)
         self.rng = np.random.default_rng(self.seed)
         self.generation = 0
         self.phase = ""
@@ -103,14 +106,10 @@ class Optimizer(ABC):
         self.incumbent = Incumbent()
         self._pending: npt.NDArray[np.float64] | None = None
         self._truncated: int | None = None  # rows of a truncated last batch
-        self._hyperparameters: dict[str, Any] = {}
+        # The algorithm's initial state, drawn after the Generator is made (evosax's `init`).
+        self.state = self._init()
 
     # ------------------------------------------------------------------ public
-    @property
-    def hyperparameters(self) -> dict[str, Any]:
-        """The subclass's hyperparameters as given to the constructor (JSON-able)."""
-        return copy.deepcopy(self._hyperparameters)
-
     @property
     def best_x(self) -> npt.NDArray[np.float64] | None:
         """(d,) the best feasible candidate told so far, or None."""
@@ -335,6 +334,10 @@ class Optimizer(ABC):
         return opt
 
     # -------------------------------------------------------------- subclasses
+    def _init(self) -> Any:
+        """The algorithm's initial state (a dataclass with to_dict/from_dict), or None."""
+        return None
+
     @abstractmethod
     def _ask(self) -> npt.NDArray[np.float64]:
         """Return (n, d) candidates (the public ask clips and records them)."""

@@ -22,14 +22,14 @@ class PPOOptimizer(SB3PolicySearch):
     algorithm = "PPO"
 
     def _rollout_steps(self, train_episodes: int, T: int) -> int:
-        if "n_steps" in self.algo_kwargs:
-            return int(self.algo_kwargs["n_steps"]) * self.n_envs
-        k = episodes_per_rollout(train_episodes, self.n_envs, max(1, 1024 // T))
-        return k * T * self.n_envs
+        if "n_steps" in self.params.algo_kwargs:
+            return int(self.params.algo_kwargs["n_steps"]) * self.params.n_envs
+        k = episodes_per_rollout(train_episodes, self.params.n_envs, max(1, 1024 // T))
+        return k * T * self.params.n_envs
 
     def _model_kwargs(self, rollout_steps: int, total_steps: int) -> dict[str, Any]:
         T = rollout_steps
         # total_steps is whole rollouts (`_train_steps`): the same k divides it.
-        n_steps = self._rollout_steps(total_steps // T, T) // self.n_envs
-        batch = largest_divisor_at_most(n_steps * self.n_envs, 128)
+        n_steps = self._rollout_steps(total_steps // T, T) // self.params.n_envs
+        batch = largest_divisor_at_most(n_steps * self.params.n_envs, 128)
         return {"n_steps": n_steps, "batch_size": batch, "n_epochs": 10}

@@ -34,7 +34,6 @@ the import happens only when a policy is trained.
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -42,7 +41,7 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.common.bounds import GENE_LOWER, GENE_UPPER, Bounds, check_box
+from optimizers.common.search import BoxSearch
 from optimizers.common.seeds import stream_seeds
 from optimizers.rl import checkpoint
 from optimizers.rl.evaluate import mean_action
@@ -69,7 +68,7 @@ def _require_sb3() -> Any:
     return stable_baselines3
 
 
-class SB3PolicySearch:
+class SB3PolicySearch(BoxSearch):
     """Common part of the SB3 baselines, a `PolicySearch` (see the module docstring).
 
     Args:
@@ -84,29 +83,14 @@ class SB3PolicySearch:
     name: ClassVar[str] = ""
     algorithm: ClassVar[str] = ""
     Params: ClassVar[type[SB3Params]] = SB3Params
+    params: SB3Params
     #: Only a budget ends a training run.
     terminates: ClassVar[bool] = False
-
-    def __init__(
-        self,
-        dim: int,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        self.dim, self.lower, self.upper, self.seed = check_box(dim, lower, upper, seed)
-        self.params = self.Params(**hyperparameters)
-        self.n_envs, self.eval_episodes = self.params.n_envs, self.params.eval_episodes
-        self.algo_kwargs = self.params.algo_kwargs
-        self._x: npt.NDArray[np.float64] | None = None
-        self.policy: Any = None
-        self.reward_n = 1  # the objective's reward rank, set by train
-
-    @property
-    def hyperparameters(self) -> dict[str, Any]:
-        """The hyperparameters as given to the constructor, defaults included."""
-        return copy.deepcopy(self.params.to_json())
+    #: The trained policy (an SB3 model), None before `train`.
+    policy: Any = None
+    #: The objective's reward rank n, set by `train`.
+    reward_n: int = 1
+    _x: npt.NDArray[np.float64] | None = None
 
     def recommend(self) -> npt.NDArray[np.float64]:
         """(dim,) the trained policy's mean deterministic action, inside the bounds."""
@@ -121,7 +105,7 @@ class SB3PolicySearch:
 
     def _rollout_steps(self, train_episodes: int, T: int) -> int:
         """Steps of one rollout, the granularity of SB3's `learn` (subclasses)."""
-        return self.n_envs
+        return self.params.n_envs
 
     def _policy(self, env: Any) -> tuple[Any, dict[str, Any]]:
         """The SB3 policy (class or name) and its policy_kwargs (subclasses)."""
@@ -133,11 +117,11 @@ class SB3PolicySearch:
         Raises:
             ValueError: If the evaluation episodes alone use up the budget.
         """
-        episodes = int(budget) - self.eval_episodes
+        episodes = int(budget) - self.params.eval_episodes
         if episodes < 1:
             raise ValueError(
                 f"{self.name}: a budget of {budget} episodes leaves nothing to train after "
-                f"the {self.eval_episodes} evaluation episodes; raise --budget-episodes "
+                f"the {self.params.eval_episodes} evaluation episodes; raise --budget-episodes "
                 "or lower eval_episodes"
             )
         return train_steps(episodes, T, self._rollout_steps(episodes, T))
@@ -152,7 +136,7 @@ class SB3PolicySearch:
             "verbose": 0,
             "policy_kwargs": policy_kwargs,
             **self._model_kwargs(steps_per_episode, total_steps),
-            **self.algo_kwargs,
+            **self.params.algo_kwargs,
         }
         return getattr(sb3, self.algorithm)(policy, env, **kwargs)
 
@@ -196,7 +180,7 @@ class SB3PolicySearch:
         model, done_steps = self._learn(objective, rundir, recorder, total_steps, T, resume)
         self.policy = model
         # x: the mean deterministic action over evaluation episodes of their own seeds.
-        seeds = stream_seeds(self.seed, _EVAL_TAG, self.eval_episodes)
+        seeds = stream_seeds(self.seed, _EVAL_TAG, self.params.eval_episodes)
         x = mean_action(model, objective.env_id, objective.env_kwargs, seeds, self.reward_n,
                         recorder)  # fmt: skip
         self._x = np.clip(x, self.lower, self.upper)
@@ -204,8 +188,8 @@ class SB3PolicySearch:
             checkpoint.write_state(rundir, done_steps, recorder.rows, done=True)
         return PolicyRun(
             x=self._x.copy(),
-            evaluations=recorder.rows + self.eval_episodes,
-            episodes=math.ceil(done_steps / T) + self.eval_episodes,
+            evaluations=recorder.rows + self.params.eval_episodes,
+            episodes=math.ceil(done_steps / T) + self.params.eval_episodes,
             stop={"budget": int(budget)},
             seen_seeds=tuple(seeds),
             timesteps=done_steps,
@@ -224,7 +208,7 @@ class SB3PolicySearch:
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         env_id, env_kwargs = objective.env_id, dict(objective.env_kwargs)
-        venv = DummyVecEnv([_maker(env_id, env_kwargs) for _ in range(self.n_envs)])
+        venv = DummyVecEnv([_maker(env_id, env_kwargs) for _ in range(self.params.n_envs)])
         venv.seed(self.seed)
         model, done_steps, rows = (
             checkpoint.restore(rundir, lambda path: self._load_model(path, venv))
@@ -236,7 +220,7 @@ class SB3PolicySearch:
             model = self._make_model(venv, total_steps, T)
         cb = recorder.callback()
         # Checkpoints after whole rollouts, so that each `learn` stops where asked.
-        R = int(getattr(model, "n_steps", 1)) * self.n_envs
+        R = int(getattr(model, "n_steps", 1)) * self.params.n_envs
         chunk = max(R, self.params.checkpoint_episodes * T // R * R)
         first = done_steps == 0
         while done_steps < total_steps:

@@ -56,7 +56,7 @@ from optimizers.algorithms.ga.operators import (
 from optimizers.algorithms.ga.params import GAParams
 from optimizers.algorithms.ga.selection import ask_selection, tell_selection
 from optimizers.algorithms.ga.state import GAState
-from optimizers.common.base import GENE_LOWER, GENE_UPPER, Bounds, Optimizer
+from optimizers.common.base import Optimizer
 from optimizers.common.eval_result import EvalResult
 
 __all__ = ["GA", "GAParams"]
@@ -81,21 +81,21 @@ class GA(Optimizer):
 
     name = "ga"
 
-    def __init__(
-        self,
-        dim: int = 3,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        super().__init__(dim, lower, upper, seed)
-        p = self.params = GAParams(**hyperparameters)
-        self.G, self.U_size = p.generations, p.population  # the paper's symbols
-        self._hyperparameters = p.to_json()
-        self.state = GAState()
+    Params = GAParams
+
+    def _init(self) -> GAState:
         self.phase = "init"
-        self.generation = 0
+        return GAState()
+
+    @property
+    def G(self) -> int:
+        """G, the number of generations (the paper's symbol)."""
+        return self.params.generations
+
+    @property
+    def U_size(self) -> int:
+        """|U|, the population size."""
+        return self.params.population
 
     @property
     def terminates(self) -> bool:

@@ -16,7 +16,7 @@ def test_sa_schedule_and_reflection() -> None:
     np.testing.assert_allclose(T[0], 0.1)
     np.testing.assert_allclose(T[-1], 0.001)
     np.testing.assert_allclose(np.diff(np.log(T)), np.log(0.01) / 10)  # geometric
-    assert opt.step_size(0) > opt.step_size(10) >= opt.step_min
+    assert opt.step_size(0) > opt.step_size(10) >= opt.params.step_min
     y = reflect(np.array([1.3, -0.2, 0.5, 2.6]), 0.0, 1.0)
     np.testing.assert_allclose(y, [0.7, 0.2, 0.5, 0.6])
 

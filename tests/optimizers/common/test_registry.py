@@ -20,6 +20,6 @@ def test_registry_register_and_lazy_entries() -> None:
     try:
         register("lazy-sa", "optimizers.algorithms.sa:SimulatedAnnealing")
         opt = make_optimizer("lazy-sa", 3, n_chains=2)
-        assert opt.name == "sa" and opt.n_chains == 2
+        assert opt.name == "sa" and opt.params.n_chains == 2
     finally:
         REGISTRY.pop("lazy-sa", None)
