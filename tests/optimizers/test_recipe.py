@@ -23,7 +23,8 @@ def recipe() -> dict:
     namespace: dict = {"__name__": "recipe"}
     try:
         for code in blocks:
-            exec(compile(code, str(DOC), "exec"), namespace)
+            # As a user runs it: without this test module's `from __future__` flags.
+            exec(compile(code, str(DOC), "exec", dont_inherit=True), namespace)
         yield namespace
     finally:
         REGISTRY.pop("hill", None)
