@@ -20,7 +20,7 @@ from optimizers.cli import (
     int_arg,
     key_values,
 )
-from optimizers.runs.config import DEFAULT_ENV, ConfigError
+from optimizers.runs.config import DEFAULT_ENV
 
 __all__ = ["add_parser", "cmd_evaluate"]
 
@@ -73,46 +73,50 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         args.env, env_kwargs, trials=args.trials, backend=args.backend, workers=args.workers,
         ray_address=args.ray_address, n_max=args.nmax, border=args.border,
     )  # fmt: skip
+    try:
+        J = _agent_weights(args, objective)
+        if out is not None:
+            writable_dir(out, "--out")  # before the simulation, not after it
+        seeds = heldout_seeds(args.seed, args.trials)
+        t0 = time.perf_counter()
+        stats = objective.evaluate_weights(J, seeds=seeds, n_max=args.nmax)
+    finally:
+        objective.close()
+    wall = time.perf_counter() - t0
+    record = {"env_id": args.env, "env_kwargs": env_kwargs, "border": objective.border,
+              **stats.to_dict(), "seed": args.seed, "wall_seconds": wall}  # fmt: skip
+    if out is not None:
+        _write(args, out, record, stats, objective, J, seeds)
+    if args.json:
+        print(json.dumps(record))
+    else:
+        _print_table(args, stats, wall, out)
+    return 0
+
+
+def _agent_weights(args: argparse.Namespace, objective: Any) -> np.ndarray:
+    """--weights as the env's action: K weights, tiled over the agents of a per-agent env."""
     J = np.asarray(args.weights, dtype=np.float64)
     K = objective.n_weights
     if J.size != K and J.size != objective.dim:
-        objective.close()
         raise UsageError(
             f"--weights: {args.env} needs {K} weights "
             f"({'J1..J4' if K == 4 else 'J1,J2,J3'}), got {J.size}"
         )
     if J.size == K and objective.dim != K:  # per-agent env: the same J for every agent
         J = np.tile(J, objective.dim // K)
-    try:
-        if out is not None:
-            writable_dir(out, "--out")  # before the simulation, not after it
-    except ConfigError:
-        objective.close()
-        raise
-    seeds = heldout_seeds(args.seed, args.trials)
-    t0 = time.perf_counter()
-    try:
-        stats = objective.evaluate_weights(J, seeds=seeds, n_max=args.nmax)
-    finally:
-        objective.close()
-    wall = time.perf_counter() - t0
-    record = {
-        "env_id": args.env,
-        "env_kwargs": env_kwargs,
-        "border": objective.border,
-        **stats.to_dict(),
-        "seed": args.seed,
-        "wall_seconds": wall,
-    }
-    if out is not None:
-        with open(out / "evaluate.json", "w", encoding="utf-8") as fh:
-            json.dump(record, fh, indent=2)
-            fh.write("\n")
-        title = f"{args.env} J={','.join(f'{v:g}' for v in args.weights)}"
-        _plot_evaluation(stats, out, title=title)
-    if (
-        args.record and out is not None
-    ):  # the first trials once more, recorded (optimizers.cli.view)
+    return J
+
+
+def _write(args: argparse.Namespace, out: Path, record: dict[str, Any], stats: Any,
+           objective: Any, J: np.ndarray, seeds: list[int]) -> None:  # fmt: skip
+    """evaluate.json, the plots and (--record) the recorded first trials into `out`."""
+    with open(out / "evaluate.json", "w", encoding="utf-8") as fh:
+        json.dump(record, fh, indent=2)
+        fh.write("\n")
+    title = f"{args.env} J={','.join(f'{v:g}' for v in args.weights)}"
+    _plot_evaluation(stats, out, title=title)
+    if args.record:  # the first trials once more, recorded (optimizers.cli.view)
         _view().record_trials(
             out, params=objective.params, weights=J, seeds=seeds, count=args.record,
             env_id=args.env, n_max=args.nmax, border=objective.border,
@@ -120,20 +124,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                       "FC =": stats.fc, "breaking-up rate =": stats.breakup_rate},
             command="flock-opt " + " ".join(getattr(args, "argv", [])),
         )  # fmt: skip
-    if args.json:
-        print(json.dumps(record))
-    else:
-        print(f"{args.env}, J = {args.weights}, {stats.trials} trials, {wall:.1f} s")
-        print(f"FC = {stats.fc:.4f}, breaking-up rate = {stats.breakup_rate:.4f}")
-        print(" n   gamma(n)   95% CI               R^3(n) m^3")
-        for i, n in enumerate(stats.n):
-            print(
-                f"{n:2d}   {stats.gamma[i]:.4f}   [{stats.gamma_ci_low[i]:.4f}, "
-                f"{stats.gamma_ci_high[i]:.4f}]   {stats.r3[i]:.3f}"
-            )
-        if out is not None:
-            print(f"plots and evaluate.json in {out}")
-    return 0
+
+
+def _print_table(args: argparse.Namespace, stats: Any, wall: float, out: Path | None) -> None:
+    """gamma(n), its 95% interval and R^3(n) per rank, for the terminal."""
+    print(f"{args.env}, J = {args.weights}, {stats.trials} trials, {wall:.1f} s")
+    print(f"FC = {stats.fc:.4f}, breaking-up rate = {stats.breakup_rate:.4f}")
+    print(" n   gamma(n)   95% CI               R^3(n) m^3")
+    for i, n in enumerate(stats.n):
+        print(
+            f"{n:2d}   {stats.gamma[i]:.4f}   [{stats.gamma_ci_low[i]:.4f}, "
+            f"{stats.gamma_ci_high[i]:.4f}]   {stats.r3[i]:.3f}"
+        )
+    if out is not None:
+        print(f"plots and evaluate.json in {out}")
 
 
 def _plot_evaluation(stats: Any, out: Path, title: str) -> None:
