@@ -87,15 +87,9 @@ class Optimizer(BoxSearch, ABC):
     name: ClassVar[str] = "base"
     state: Any = None
 
-    def __init__(
-        self,
-        dim: int = 3,
-        lower: Bounds = GENE_LOWER,
-        upper: Bounds = GENE_UPPER,
-        seed: int = 0,
-        **hyperparameters: Any,
-    ) -> None:
-        super().__init__(dim, lower, upper, seed, **hyperparameters)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        # (dim, lower, upper, seed, **hyperparameters): checked by BoxSearch.
+        super().__init__(*args, **kwargs)
         self.rng = np.random.default_rng(self.seed)
         self.generation = 0
         self.phase = ""
