@@ -41,7 +41,7 @@ REGISTRY: dict[str, Searcher | str] = {
     # stable-baselines3 policies: imported on first use (the `rl` extra).
     "ppo": "optimizers.rl.ppo:PPOOptimizer",
     "sac": "optimizers.rl.sac:SACOptimizer",
-    "ppo-shared": "optimizers.rl.shared_policy:SharedPolicyPPO",
+    "ppo-shared": "optimizers.rl.ppo_shared:SharedPolicyPPO",
 }
 
 

@@ -6,8 +6,10 @@
 - ppo, sac: the PPO and SAC baselines (registry "ppo", "sac");
 - rollouts: the budget in whole rollouts; checkpoint: save and resume;
 - evaluate: the recommendation (mean deterministic action); recorder: history rows;
-- agent_networks, shared_policy: the parameter-shared per-agent PPO policy
-  ("ppo-shared"; imports torch).
+- agent_networks, shared_policy: the parameter-shared per-agent policy (imports
+  torch); ppo_shared: PPO with it ("ppo-shared");
+- rollout, agent_weights: held-out rollouts of a per-agent controller and where
+  in the flock its weights go (examples/rl_agent_weights.py).
 """
 
 from optimizers.rl.ppo import PPOOptimizer

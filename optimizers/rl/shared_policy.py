@@ -27,9 +27,8 @@ J = 0 half of the time); the output layer has SB3's small orthogonal gain
 0.01, so the initial policy is J ~ 0.5 for every agent plus the exploration
 noise exp(log_std_init) (default -1: std 0.37).
 
-`SharedPolicyPPO` is optimizers.rl's PPO baseline with this policy (registry
-name "ppo-shared"): same budget currency, run directory,
-checkpoints and model.zip.
+`optimizers.rl.ppo_shared.SharedPolicyPPO` is optimizers.rl's PPO baseline
+with this policy (registry name "ppo-shared").
 """
 
 from __future__ import annotations
@@ -41,7 +40,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.rl.ppo import PPOOptimizer
 from optimizers.rl.sb3 import _require_sb3
 
 _require_sb3()
@@ -57,14 +55,12 @@ from optimizers.rl.agent_networks import (  # noqa: E402
     PerAgentHead,
     SharedAgentExtractor,
 )
-from optimizers.rl.params import SharedPolicyParams  # noqa: E402
 
 __all__ = [
     "AgentFeatures",
     "PerAgentHead",
     "SharedAgentExtractor",
     "SharedAgentPolicy",
-    "SharedPolicyPPO",
     "agent_action_means",
 ]
 
@@ -222,24 +218,10 @@ def agent_action_means(
     return mean[0] if single else mean
 
 
-class SharedPolicyPPO(PPOOptimizer):
-    """optimizers.rl's PPO baseline with `SharedAgentPolicy` (per-agent envs only).
+def __getattr__(name: str) -> Any:
+    # SharedPolicyPPO, the "ppo-shared" search, lives in optimizers.rl.ppo_shared.
+    if name == "SharedPolicyPPO":
+        from optimizers.rl.ppo_shared import SharedPolicyPPO
 
-    Everything else (budget in episodes, history rows, checkpoints, model.zip,
-    x = the mean deterministic action) is PPOOptimizer's. Hyperparameters:
-    `SharedPolicyParams`, PPOOptimizer's (`net_arch` sets phi and the critic)
-    plus `policy_kwargs`, further SharedAgentPolicy arguments, e.g.
-    {"action_bias_init": [0.19, 0.895, 0.999], "log_std_init": -2.0}.
-    """
-
-    name = "ppo-shared"
-    Params = SharedPolicyParams
-
-    def _policy(self, env: Any) -> tuple[Any, dict[str, Any]]:
-        if len(env.action_space.shape) != 2:
-            raise ValueError(
-                "ppo-shared needs a per-agent env (action (N, K)), e.g. "
-                f"Flock-Metric-PerAgent-v0; got action shape {env.action_space.shape}"
-            )
-        kwargs = {"net_arch": list(self.params.net_arch), **self.params.policy_kwargs}
-        return SharedAgentPolicy, kwargs
+        return SharedPolicyPPO
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
