@@ -11,14 +11,14 @@ from typing import Any
 import numpy as np
 
 from flock_env.measures import BORDERS
-from optimizers.cli import (
+from optimizers.cli import _view
+from optimizers.cli.args import (
     UsageError,
-    _check_backend,
-    _positive,
-    _view,
-    _weights,
+    check_backend,
     int_arg,
     key_values,
+    positive,
+    weights_arg,
 )
 from optimizers.runs.config import DEFAULT_ENV
 
@@ -33,7 +33,7 @@ def add_parser(subparsers: Any) -> None:
         description="Evaluate weights J on many trials and draw gamma(n) and the angular map.",
     )
     p.add_argument("--env", default=DEFAULT_ENV, help=f"gymnasium id (default {DEFAULT_ENV})")
-    p.add_argument("--weights", required=True, type=_weights, help="a,b,c (metric) or a,b,c,d")
+    p.add_argument("--weights", required=True, type=weights_arg, help="a,b,c (metric) or a,b,c,d")
     p.add_argument("--trials", type=int_arg, default=64, help="trials M (64)")
     p.add_argument("--nmax", type=int_arg, default=25, help="largest rank n (25)")
     p.add_argument(
@@ -61,10 +61,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from optimizers.evaluation.heldout import heldout_seeds
     from optimizers.runs.experiment import make_objective, writable_dir
 
-    _check_backend(args)
-    _positive("--trials", args.trials)
-    _positive("--nmax", args.nmax)
-    _positive("--seed", args.seed, 0)
+    check_backend(args)
+    positive("--trials", args.trials)
+    positive("--nmax", args.nmax)
+    positive("--seed", args.seed, 0)
     env_kwargs = key_values(args.env_kwarg, "--env-kwarg")
     if args.out is None and args.record:
         raise UsageError("--record needs --out (the directory the recordings go to)")

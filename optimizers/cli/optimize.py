@@ -7,14 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from optimizers.cli import (
-    OPTIMIZERS,
-    UsageError,
-    _check_backend,
-    _view,
-    int_arg,
-    key_values,
-)
+from optimizers.cli import OPTIMIZERS, _view
+from optimizers.cli.args import UsageError, check_backend, int_arg, key_values
 from optimizers.runs.config import DEFAULT_ENV
 
 __all__ = ["add_parser", "cmd_optimize"]
@@ -126,7 +120,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """Run `flock-opt optimize` (optimizers.run); returns the exit code."""
     from optimizers.runs import run
 
-    _check_backend(args)
+    check_backend(args)
     config = _resolve_config(args)
     result = run(
         config,
