@@ -36,7 +36,7 @@ from scipy import stats
 from flock_env.field import N_COEFFS, real_harmonics, squash
 from optimizers.common.registry import make_optimizer
 from optimizers.evaluation.heldout import heldout_seeds
-from optimizers.objective import FlockObjective
+from optimizers.evaluation.objective import FlockObjective
 from optimizers.problems import make_problem
 from optimizers.runs.driver import optimize
 

@@ -21,7 +21,7 @@ import nevergrad as ng
 import numpy as np
 
 from optimizers.evaluation.heldout import evaluate_heldout, heldout_seeds
-from optimizers.objective import FlockObjective
+from optimizers.evaluation.objective import FlockObjective
 from optimizers.problems import make_problem
 
 

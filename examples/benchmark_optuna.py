@@ -24,7 +24,7 @@ import numpy as np
 import optuna
 
 from optimizers.evaluation.heldout import evaluate_heldout, heldout_seeds
-from optimizers.objective import FlockObjective
+from optimizers.evaluation.objective import FlockObjective
 from optimizers.problems import make_problem
 
 

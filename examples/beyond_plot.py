@@ -168,7 +168,7 @@ def _ranges(ns: list[int]) -> str:
 
 def _rate(p: float, m: int) -> str:
     """A share of m trials as "x% [low, high]" (Wilson 95%)."""
-    from optimizers.reproduce.common import rate
+    from optimizers.experiments.reproduce.common import rate
 
     r = rate(np.arange(m) < round(p * m))
     return f"{100 * r['p']:.1f}% [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]"

@@ -31,8 +31,8 @@ import numpy as np
 
 from optimizers import heldout_seeds
 from optimizers.cli import key_values as _key_values
-from optimizers.objective import FlockObjective
-from optimizers.reproduce.common import rate
+from optimizers.evaluation.objective import FlockObjective
+from optimizers.experiments.reproduce.common import rate
 
 
 def parse_setting(text: str) -> dict[str, Any]:

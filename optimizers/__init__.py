@@ -22,7 +22,7 @@ from optimizers.common.registry import (
     register,
 )
 from optimizers.common.types import EvalResult, Evaluation, Objective, Result
-from optimizers.objective import FlockObjective
+from optimizers.evaluation.objective import FlockObjective
 from optimizers.runs import RunConfig, RunResult, run
 from optimizers.runs.driver import Batch, heldout_seeds, optimize, trial_seeds
 

@@ -201,7 +201,7 @@ def evaluation_figures(stats: Any, title: str) -> dict[str, Any]:
     """The figures of `flock-opt evaluate` for one weight vector.
 
     Args:
-        stats: optimizers.objective.WeightStats (n, gamma, gamma_sem, r3: (n_max,);
+        stats: optimizers.evaluation.objective.WeightStats (n, gamma, gamma_sem, r3: (n_max,);
             X, V: final states (M, N, 3) in m and m per frame).
         title: Title of the gamma(n) and R^3(n) plots.
 

@@ -12,7 +12,7 @@ command, so that each starts from a clean interpreter as a user's would):
   observation, 2 trials, budget 12 episodes, 4 held-out trials, seed 3;
 - `flock-opt optimize --resume` of a finished run (must print, not re-run);
 - `flock-opt compare` of ga, cmaes, random x seeds 0, 1 at the same sizes;
-- `flock-opt reproduce all` with the tiny settings of tests/reproduce (3
+- `flock-opt reproduce all` with the tiny settings of tests/optimizers/experiments/reproduce (3
   trials, 30 agents, 2 samples, 1 GA generation, 1 GA run, 2 GA trials, 2
   survey weights), which runs every target and every part once.
 

@@ -1,5 +1,11 @@
-"""How a candidate is evaluated: backends (where flocks run), held-out re-evaluation, statistics.
+"""How a candidate is evaluated, each rule once.
 
-The objective itself (FlockObjective) is still optimizers/objective.py this
-session (another branch edits it); it belongs here.
+objective       FlockObjective: candidates x trials of a registered env, maximised
+envspec         env_settings: a registered env's validated settings
+batch           trial states and the candidate-major candidates x trials tiling
+backends        where the flocks of a batch run (local, process pool, Ray)
+heldout         a recommendation re-evaluated on held-out seeds
+weight_stats    per-rank statistics of one weight vector (`flock-opt evaluate`)
+plain_callable  the objective as a plain callable (value, batch, seed stream)
+stats           the dropped-sample rule, mean / SEM, the 95% intervals
 """

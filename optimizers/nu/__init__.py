@@ -1,16 +1,12 @@
-"""Beyond the paper: the fraction of solution space nu(gamma) and the phase diagram of J.
+"""Old path of `optimizers.experiments.nu` (moved; kept for code that imports it).
 
-    sampler  quasi-random J on the cube, simplex or sphere; how their densities relate
-    stats    feasible fraction (Wilson), nu(>= gamma), density, gamma_c, bootstraps
-    run      a resumable run directory of J x trials in seed blocks (`run_nu`)
-    plots    nu curves, the trials study, the phase diagram on (J1/J3, J2/J3)
-    cli      the `flock-opt nu` subcommand (plugged into optimizers.cli.SUBCOMMANDS)
-
-docs/BEYOND.md has the definitions, the results and their commands.
+`optimizers.nu.X` is the module `optimizers.experiments.nu.X`
+(`python -m optimizers.nu.report` still runs).
 """
 
-from __future__ import annotations
+from optimizers._moved import alias_package
+from optimizers.experiments.nu import add_parser
 
-from optimizers.nu.cli import add_parser
+alias_package(__name__, "optimizers.experiments.nu")
 
 __all__ = ["add_parser"]

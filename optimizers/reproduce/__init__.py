@@ -1,19 +1,12 @@
-"""Reproduce Makiguchi & Inoue: every table and figure of the paper from one command.
+"""Old path of `optimizers.experiments.reproduce` (moved; kept for code that imports it).
 
-    flock-opt reproduce TARGET [--trials M] [--out DIR] [--json] [...]
-    python examples/reproduce_paper.py TARGET [...]
-
-TARGET is one of `TARGETS` (SPEC section 7) or "all". Each target writes
-`<out>/<file>.json` (its numbers, a "meta" block with the command, settings,
-seeds and wall time) and PNG figures; docs/REPRODUCTION.md documents the keys
-and compares them with the paper.
-
-The command is plugged into the `flock-opt` console script by appending
-"optimizers.reproduce:add_parser" to `optimizers.cli.SUBCOMMANDS`.
+`optimizers.reproduce.X` is the module `optimizers.experiments.reproduce.X`
+(`python -m optimizers.reproduce.report` still runs).
 """
 
-from __future__ import annotations
+from optimizers._moved import alias_package
+from optimizers.experiments.reproduce import TARGETS, add_parser, build_parser, main, run_targets
 
-from optimizers.reproduce.runner import TARGETS, add_parser, build_parser, main, run_targets
+alias_package(__name__, "optimizers.experiments.reproduce")
 
 __all__ = ["TARGETS", "add_parser", "build_parser", "main", "run_targets"]

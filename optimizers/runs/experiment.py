@@ -3,7 +3,7 @@
 This is what `flock-opt optimize` does, as a library function (the CLI only
 parses its flags into a RunConfig); `compare` and the examples call it too.
 
-    config -> objective (optimizers.objective.FlockObjective, its backend)
+    config -> objective (optimizers.evaluation.objective.FlockObjective, its backend)
            -> optimiser (optimizers.common.registry, budget-aware defaults)
            -> search: driver.optimize (ask/tell Optimizer) or PolicySearch.train (RL),
               every evaluation recorded in DIR/history.csv (CachedObjective)
@@ -181,7 +181,7 @@ def make_objective(
         ray_address: Ray address, None for a local Ray.
         **kwargs: Further FlockObjective arguments (n_max, border).
     """
-    from optimizers.objective import FlockObjective
+    from optimizers.evaluation.objective import FlockObjective
 
     try:
         return FlockObjective(

@@ -39,8 +39,8 @@ def test_env_option_recipe(tmp_path):
 
 
 def test_reproduce_target_recipe():
-    from optimizers.reproduce.report import ROWS
-    from optimizers.reproduce.runner import ALL_TARGETS
+    from optimizers.experiments.reproduce.report import ROWS
+    from optimizers.experiments.reproduce.runner import ALL_TARGETS
 
     for name, module in ALL_TARGETS.items():
         assert callable(importlib.import_module(module).run), name

@@ -189,7 +189,7 @@ def _check_config(cfg: CompareConfig) -> None:
     bad = sorted(set(cfg.hyperparameters or {}) - set(labels))
     if bad:
         raise CompareError(f"--hp names optimiser label(s) {bad} not in --optimizers")
-    from optimizers.objective import env_settings
+    from optimizers.evaluation.objective import env_settings
 
     try:
         env_settings(cfg.env_id, **(cfg.env_kwargs or {}))

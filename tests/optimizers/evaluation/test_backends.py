@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from optimizers.evaluation.backends import BatchOutcome, BatchTask, make_backend, simulate_batch
-from optimizers.objective import FlockObjective
+from optimizers.evaluation.objective import FlockObjective
 
 TINY = {"n_agents": 20, "n_samples": 5}
 CANDIDATES = np.array([[0.190, 0.895, 0.999], [0.5, 0.2, 0.7], [0.999, 0.001, 0.001]])

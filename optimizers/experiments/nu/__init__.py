@@ -1,0 +1,16 @@
+"""Beyond the paper: the fraction of solution space nu(gamma) and the phase diagram of J.
+
+    sampler  quasi-random J on the cube, simplex or sphere; how their densities relate
+    stats    feasible fraction (Wilson), nu(>= gamma), density, gamma_c, bootstraps
+    run      a resumable run directory of J x trials in seed blocks (`run_nu`)
+    plots    nu curves, the trials study, the phase diagram on (J1/J3, J2/J3)
+    cli      the `flock-opt nu` subcommand (plugged into optimizers.cli.SUBCOMMANDS)
+
+docs/BEYOND.md has the definitions, the results and their commands.
+"""
+
+from __future__ import annotations
+
+from optimizers.experiments.nu.cli import add_parser
+
+__all__ = ["add_parser"]

@@ -1,0 +1,239 @@
+"""The paper's GA on the topological model's collision-free reading.
+
+Paper Figs. result_top and gamma_evolution_topo. `settings.ga_runs` runs of the
+paper's GA (seeds settings.seed + r, full settings unless overridden) on
+Flock-Topological-v0 with `reading="collision-free"` (SPEC section 3; any
+topological env kwarg given on the command line replaces it). For each run:
+the best search fitness, the recommendation scaled to max J_k = 1, its weight
+order (the paper: J2 > J3 > J4 > J1), and its held-out gamma(1) on
+`settings.side` trials under every border of `settings.borders`.
+
+Beside each GA run, every optimiser of `settings.baselines` (CMA-ES and SA by
+default) runs with the same seed and a budget of the episodes that GA run
+spent. With `settings.ga_from` (`--ga-from FILE`, a topological_ga JSON of an
+earlier run) the GA runs are not run again: the baselines run beside the
+file's GA runs, at their seeds and episodes, and this file lists no GA run
+and no optimum (they are in FILE).
+
+The best GA recommendation (highest held-out gamma(1)) is then simulated on
+`settings.trials` fresh trials: gamma(n) for n = 1..n_max under every border,
+R^3(n), FC and breaking-up with Wilson intervals, and Gamma(r), g(r) of the
+final states, beside those of the paper's optimal metric flock,
+J = (0.190, 0.895, 1) on `settings.side` trials (the metric model's SPEC reading
+or the metric env kwargs given).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flock_env import measures
+from optimizers.experiments.reproduce import common
+from optimizers.experiments.reproduce.ga import plot_best_weights, plot_generations, run_ga
+from optimizers.experiments.reproduce.optimal_metric import summarise
+from optimizers.experiments.reproduce.structure import RADII
+from optimizers.experiments.reproduce.topological import weight_order
+
+NAME = "topological-ga"
+FILE = "topological_ga"
+
+#: The reading the GA runs on unless the command line names a topological one.
+DEFAULT_READING: dict[str, Any] = {"reading": "collision-free"}
+
+WEIGHT_NAMES = (
+    "J1 topological cohesion",
+    "J2 topological alignment",
+    "J3 modified separation",
+    "J4 global cohesion",
+)
+
+
+def _structure(tr: common.Trials) -> dict[str, Any]:
+    """Gamma(r), g(r) (m^-3) of the final states, mean and SE over trials."""
+    G = measures.gamma_r(tr.X, RADII)
+    g = measures.g_r(tr.X, RADII)
+    Gm, Ge, _ = common.mean_sem(G, axis=0)
+    gm, ge, _ = common.mean_sem(g, axis=0)
+    return {
+        "r": RADII.tolist(),
+        "Gamma": Gm.tolist(),
+        "Gamma_sem": Ge.tolist(),
+        "g": gm.tolist(),
+        "g_sem": ge.tolist(),
+        "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
+    }
+
+
+def run(settings: common.Settings) -> dict[str, Any]:
+    """GA runs, baselines at equal budget, the optimum on settings.trials trials.
+
+    Args:
+        settings: The run's settings.
+
+    Returns:
+        {"reading", "runs", "baselines", "best", "metric_optimum", "figures", ...}.
+    """
+    timer = common.Timer()
+    stem = settings.stem(FILE)
+    ov = {} if settings.model_kwargs("topological") else dict(DEFAULT_READING)
+    params = common.model_params("topological", settings, **ov)
+    runs, baselines = [], []
+    if settings.ga_from is not None:
+        # The GA runs of an earlier file: only the baselines run, at their budgets.
+        loaded = json.loads(Path(settings.ga_from).read_text())["runs"]
+        todo = [(int(g["seed"]), g) for g in loaded]
+    else:
+        todo = [(settings.seed + r, None) for r in range(settings.ga_runs)]
+    for seed, earlier in todo:
+        if earlier is None:
+            ga = run_ga("Flock-Topological-v0", settings, seed, ov, desc=f"topo GA seed {seed}")
+            if ga["J"] is not None:
+                ga["weight_order"] = weight_order(ga["J"])
+            runs.append(ga)
+        else:
+            ga = earlier
+        for name in settings.baselines:
+            b = run_ga(
+                "Flock-Topological-v0",
+                settings,
+                seed,
+                ov,
+                desc=f"topo {name} seed {seed}",
+                optimizer=name,
+                budget=max(int(ga["episodes"]), 1),
+            )
+            if b["J"] is not None:
+                b["weight_order"] = weight_order(b["J"])
+            baselines.append(b)
+    ok = [i for i, r in enumerate(runs) if r["heldout"] is not None]
+    payload: dict[str, Any] = {
+        "reading": {**settings.model_kwargs("topological"), **ov},
+        "params": common.params_dict(params),
+        "runs": runs,
+        "ga_from": None if settings.ga_from is None else Path(settings.ga_from).name,
+        "ga_from_seeds": [seed for seed, g in todo if g is not None],
+        "baselines": baselines,
+        "best_run": None,
+        "best": None,
+        "metric_optimum": None,
+        "paper": {
+            "weight_order": "J2 > J3 > J4 > J1",
+            "gamma_above_isotropic_up_to": 6,
+            "anti_anisotropy": False,
+            "r3_monotone_increasing": True,
+        },
+    }
+    if ok:
+        best = max(ok, key=lambda i: runs[i]["heldout"]["gamma"])
+        payload["best_run"] = best
+        x = runs[best]["x"]
+        seeds = common.experiment_seeds(settings.seed, "topological-ga/best", settings.trials)
+        tr = common.observe(params, x, seeds, settings, desc="topological GA optimum")
+        brk = common.rate(tr.broke_up)
+        payload["best"] = {
+            "J": runs[best]["J"],
+            "x": x,
+            "weight_order": runs[best]["weight_order"],
+            "seed": runs[best]["seed"],
+            **summarise(tr, settings.n_max_for(params)),
+            "breakup_ci95": [brk["ci_low"], brk["ci_high"]],
+            "structure": _structure(tr),
+        }
+        mparams = common.model_params("metric", settings)
+        # The metric optimum is a reference curve here (its own target is
+        # optimal-metric), so it gets the secondary trial count.
+        mseeds = common.experiment_seeds(settings.seed, "topological-ga/metric", settings.side)
+        J = list(common.PAPER_OPTIMAL_METRIC_J)
+        mtr = common.observe(mparams, J, mseeds, settings, desc="metric optimum")
+        payload["metric_optimum"] = {
+            "J": J,
+            **summarise(mtr, settings.n_max_for(mparams)),
+            "structure": _structure(mtr),
+        }
+    payload["figures"] = _plot(settings, payload, stem)
+    common.write_json(settings, stem, payload, timer.seconds)
+    return payload
+
+
+def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list[str]:
+    written: list[str] = []
+    runs = [r for r in payload["runs"] if r["generations"]]
+    if runs:
+        with common.figure(
+            settings, f"{stem}_generations", 2, len(runs), figsize=(4.6 * len(runs), 6.5),
+            squeeze=False, written=written,
+        ) as (fig, axes):  # fmt: skip
+            for c, r in enumerate(runs):
+                plot_generations(axes[0][c], r, "")
+                best = r["best_search_gamma"]
+                best = float("nan") if best is None else best
+                axes[0][c].set_title(
+                    f"GA seed {r['seed']}: best search {best:.3f}",
+                    fontsize=9,
+                )
+                axes[0][c].set_xlabel("generation")
+                plot_best_weights(axes[1][c], r, WEIGHT_NAMES)
+                axes[1][c].set_xlabel("generation")
+            axes[0][0].set_ylabel(f"population fitness gamma(1), {settings.ga_trials} trials")
+            axes[0][0].legend(fontsize=7)
+            axes[1][0].legend(fontsize=6)
+            fig.suptitle(f"paper's GA, topological model, {payload['reading']}", fontsize=9)
+            fig.tight_layout()
+    best, met = payload["best"], payload["metric_optimum"]
+    if best is None:
+        return written
+    n = list(range(1, len(best["gamma"]) + 1))
+    with common.figure(settings, f"{stem}_gamma_n", figsize=(7, 4.5), written=written) as (
+        _fig,
+        ax,
+    ):
+        curves = [
+            (
+                f"topological GA J={np.round(best['J'], 2).tolist()}, border {b}",
+                c["gamma"],
+                c["gamma_sem"],
+            )
+            for b, c in best["borders"].items()
+        ]
+        curves += [
+            (f"metric optimum (paper J), border {b}", c["gamma"], c["gamma_sem"])
+            for b, c in met["borders"].items()
+            if b == settings.borders[0]
+        ]
+        common.plot_gamma_n(ax, n, curves)
+        ax.set_title(
+            f"gamma(n), {best['trials']} trials; topological FC {100 * best['fc']:.1f}%, "
+            f"break-up {100 * best['breakup_rate']:.1f}%",
+            fontsize=9,
+        )
+    with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_fig, ax):
+        for lbl, c in (("topological GA optimum", best), ("metric optimum", met)):
+            ax.errorbar(n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=lbl)
+        ax.set_xlabel("neighbour rank n")
+        ax.set_ylabel("R^3(n) [m^3]")
+        ax.legend(fontsize=8)
+        ax.set_title("R^3(n) of the final states (paper: topological increases monotonically)",
+                     fontsize=8)  # fmt: skip
+    with common.figure(settings, f"{stem}_structure", 1, 2, figsize=(10, 4), written=written) as (
+        _fig,
+        (a0, a1),
+    ):
+        for lbl, c, R0 in (
+            ("topological GA optimum", best, payload["params"]["R0"]),
+            ("metric optimum", met, common.model_params("metric", settings).R0),
+        ):
+            s = c["structure"]
+            a0.errorbar(s["r"], s["Gamma"], yerr=s["Gamma_sem"], ms=2, marker="o", label=lbl)
+            a1.errorbar(s["r"], s["g"], yerr=s["g_sem"], ms=2, marker="o", label=lbl)
+            for a in (a0, a1):
+                a.axvline(R0, ls="--", lw=0.8, color="gray")
+        a0.set_ylabel("Gamma(r) [m^-3]")
+        a1.set_ylabel("g(r) [m^-3]")
+        for a in (a0, a1):
+            a.set_xlabel("r [m] (dashed: R0 of each model)")
+            a.legend(fontsize=7)
+    return written
