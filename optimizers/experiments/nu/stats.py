@@ -15,7 +15,7 @@ which divides by the volume of the whole box of J,
                (None when fewer feasible J than that).
 
 Uncertainties:
-- Wilson 95% interval of the feasible fraction (`optimizers.experiments.reproduce.common.rate`).
+- Wilson 95% interval of the feasible fraction (`optimizers.evaluation.stats.wilson_rate`).
 - Bootstrap over J: the J of one seed block (one call of the objective, which
   shares its trial seeds, common random numbers) are resampled together, blocks
   with replacement (a block bootstrap; for Sobol points it is conservative, a
@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.experiments.reproduce.common import mean_sem, rate
+from optimizers.evaluation.stats import nan_mean_sem_sd as mean_sem
+from optimizers.evaluation.stats import wilson_rate as rate
 
 Array = npt.NDArray[np.float64]
 

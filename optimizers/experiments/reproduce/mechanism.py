@@ -117,7 +117,7 @@ def diagnose(
     Returns:
         JSON-ready dict of the reading's diagnostics (module docstring).
     """
-    X, V, r0 = common.initial_states(params, seeds)
+    X, V, r0 = common.trial_states(params, seeds)
     M = X.shape[0]
     F = params.frames_per_observation
     history: list[tuple[Array, Array]] = [(X, V)]  # the last LOOKBACK + 1 states

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import matplotlib.pyplot as plt
-
 from optimizers.experiments.reproduce import common
 
 NAME = "table3"
@@ -111,7 +109,6 @@ def run(settings: common.Settings) -> dict[str, Any]:
             f"Nearest-neighbour directions, (0, 0) = direction of motion; {settings.reading_label}",
             fontsize=10,
         )
-    plt.close("all")
     payload["figures"] = figures
     common.write_json(settings, stem, payload, timer.seconds)
     return payload

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from flock_env.observation import run_observation
+from optimizers.evaluation.batch import tile_trials
+from optimizers.evaluation.stats import dropped_as_isotropic
 from optimizers.experiments.reproduce import common
 from optimizers.experiments.reproduce.optimal_metric import summarise
 
@@ -109,15 +111,14 @@ def survey(
     params = common.model_params("topological", settings, **overrides)
     t = settings.ga_trials
     seeds = common.experiment_seeds(settings.seed, "topological/survey", t)
-    state = common.initial_states(params, seeds)
     S = Js.shape[0]
-    Jb = np.repeat(Js, t, axis=0)  # flock b = j * t + trial
+    Jb, state = tile_trials(Js, common.trial_states(params, seeds))  # flock b = j * t + trial
     coll, brk, frame, g1 = [], [], [], []
     bar = common.progress_bar(S * t, f"survey {name}", settings.progress)
     try:
         for s in range(0, S * t, settings.batch):
             idx = np.arange(s, min(s + settings.batch, S * t))
-            st = tuple(a[idx % t] for a in state)
+            st = tuple(a[idx] for a in state)
             o = run_observation(params, Jb[idx], idx.size, None, n_max=1, state=st)
             coll.append(o.collided)
             brk.append(o.broke_up)
@@ -131,7 +132,7 @@ def survey(
     f = np.concatenate(frame)
     g = np.concatenate(g1).reshape(S, t)
     feasible = ~(c | b).any(axis=1)
-    fit = np.where(np.isfinite(g), g, common.ISOTROPIC).mean(axis=1)
+    fit = dropped_as_isotropic(g).mean(axis=1)
     out: dict[str, Any] = {
         "reading": name,
         "reading_params": overrides,

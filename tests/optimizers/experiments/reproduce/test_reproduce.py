@@ -323,7 +323,7 @@ def test_borders_are_measured_on_the_same_runs(tmp_path: Path) -> None:
     np.testing.assert_array_equal(both.X, alone.X)
     # The observation loop is the env's: the same numbers as run_observation.
     for b in ("none", "sphere"):
-        o = run_observation(p, J, 3, None, n_max=4, border=b, state=common.initial_states(p, seeds))
+        o = run_observation(p, J, 3, None, n_max=4, border=b, state=common.trial_states(p, seeds))
         np.testing.assert_array_equal(both.by_border[b].gamma, o.gamma)
         np.testing.assert_array_equal(both.collided, o.collided)
         np.testing.assert_array_equal(both.collision_frame, o.collision_frame)
