@@ -12,7 +12,6 @@ its own penalty. The recommendation is re-evaluated on held-out trials.
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections.abc import Sequence
 from typing import Any
@@ -20,9 +19,8 @@ from typing import Any
 import nevergrad as ng
 import numpy as np
 
-from optimizers.evaluation.heldout import evaluate_heldout, heldout_seeds
 from optimizers.evaluation.objective import FlockObjective
-from optimizers.problems import make_problem
+from optimizers.experiments.recipes import finish, recipe_parser, start
 
 
 def run(
@@ -37,8 +35,7 @@ def run(
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """Run a nevergrad optimiser for `budget` candidate evaluations; held-out check at the end."""
-    objective = make_problem(problem, trials, **env_kwargs)
-    objective.reset_stream(seed)
+    objective = start(problem, trials, seed, **env_kwargs)
     param = ng.p.Array(shape=(objective.dim,), lower=objective.lower, upper=objective.upper)
     param.random_state = np.random.RandomState(seed)  # nevergrad's own stream, not the global one
     opt = ng.optimizers.registry[optimizer](parametrization=param, budget=budget, num_workers=batch)
@@ -50,24 +47,14 @@ def run(
             opt.tell(c, -r.fitness, constraint_violation=[FlockObjective.violation(r)])
         told += len(cands)
     x = np.asarray(opt.provide_recommendation().value, dtype=np.float64)
-    held = evaluate_heldout(objective, x, heldout_seeds(seed, heldout_trials))
-    return {
-        "x": x.tolist(),
-        "heldout_gamma": held.gamma,
-        "heldout_feasible": held.feasible,
-        "episodes": objective.episodes - held.trials,
-    }
+    return finish(objective, x, seed, heldout_trials)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problem", default="metric")
+    ap = recipe_parser(__doc__.splitlines()[0])
     ap.add_argument("--budget", type=int, default=100, help="candidate evaluations")
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--optimizer", default="NGOpt")
-    ap.add_argument("--trials", type=int, default=8)
-    ap.add_argument("--heldout-trials", type=int, default=32)
-    ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
     out = run(a.problem, budget=a.budget, batch=a.batch, optimizer=a.optimizer, trials=a.trials,
               heldout_trials=a.heldout_trials, seed=a.seed)  # fmt: skip

@@ -15,7 +15,6 @@ trials.
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections.abc import Sequence
 from typing import Any
@@ -23,9 +22,8 @@ from typing import Any
 import numpy as np
 import optuna
 
-from optimizers.evaluation.heldout import evaluate_heldout, heldout_seeds
 from optimizers.evaluation.objective import FlockObjective
-from optimizers.problems import make_problem
+from optimizers.experiments.recipes import finish, recipe_parser, start
 
 
 def run(
@@ -40,8 +38,7 @@ def run(
 ) -> dict[str, Any]:
     """Run TPE for `n_trials` candidate evaluations; held-out check of the best feasible one."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    objective = make_problem(problem, trials, **env_kwargs)
-    objective.reset_stream(seed)
+    objective = start(problem, trials, seed, **env_kwargs)
     sampler = optuna.samplers.TPESampler(seed=seed)
     study = optuna.create_study(direction="maximize", sampler=sampler)
     names = [f"x{i}" for i in range(objective.dim)]
@@ -65,24 +62,13 @@ def run(
     if best is None:  # nothing feasible: the trial with the fewest violations
         t = min(study.trials, key=lambda t: (t.user_attrs["violation"], -(t.value or 0.0)))
         best = (float(t.value or 0.0), [t.params[n] for n in names])
-    held = evaluate_heldout(objective, best[1], heldout_seeds(seed, heldout_trials))
-    return {
-        "x": best[1],
-        "search_value": best[0],
-        "heldout_gamma": held.gamma,
-        "heldout_feasible": held.feasible,
-        "episodes": objective.episodes - held.trials,
-    }
+    return finish(objective, best[1], seed, heldout_trials, search_value=best[0])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problem", default="metric")
+    ap = recipe_parser(__doc__.splitlines()[0])
     ap.add_argument("--n-trials", type=int, default=100, help="candidate evaluations")
     ap.add_argument("--batch", type=int, default=8)
-    ap.add_argument("--trials", type=int, default=8)
-    ap.add_argument("--heldout-trials", type=int, default=32)
-    ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
     out = run(a.problem, n_trials=a.n_trials, batch=a.batch, trials=a.trials,
               heldout_trials=a.heldout_trials, seed=a.seed)  # fmt: skip

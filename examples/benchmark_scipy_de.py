@@ -14,7 +14,6 @@ recommendation is re-evaluated on held-out trials the search never saw.
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections.abc import Sequence
 from typing import Any
@@ -22,8 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from optimizers.evaluation.heldout import evaluate_heldout, heldout_seeds
-from optimizers.problems import make_problem
+from optimizers.experiments.recipes import finish, recipe_parser, start
 
 
 def run(
@@ -37,8 +35,7 @@ def run(
     **env_kwargs: Any,
 ) -> dict[str, Any]:
     """Run scipy's DE on a problem; return the recommendation and its held-out gamma."""
-    objective = make_problem(problem, trials, **env_kwargs)
-    objective.reset_stream(seed)  # call k draws driver.trial_seeds(seed, k, trials)
+    objective = start(problem, trials, seed, **env_kwargs)  # call k: trial_seeds(seed, k, trials)
     bounds = list(zip(objective.lower, objective.upper, strict=True))
     result = differential_evolution(
         lambda X: -objective.batch(np.asarray(X).T),  # (d, S) -> (S,) losses
@@ -51,24 +48,13 @@ def run(
         seed=seed,
         tol=0.0,  # spend maxiter: the noisy fitness never "converges"
     )
-    held = evaluate_heldout(objective, result.x, heldout_seeds(seed, heldout_trials))
-    return {
-        "x": result.x.tolist(),
-        "search_value": float(-result.fun),
-        "heldout_gamma": held.gamma,
-        "heldout_feasible": held.feasible,
-        "episodes": objective.episodes - held.trials,
-    }
+    return finish(objective, result.x, seed, heldout_trials, search_value=float(-result.fun))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problem", default="metric")
+    ap = recipe_parser(__doc__.splitlines()[0])
     ap.add_argument("--maxiter", type=int, default=10)
     ap.add_argument("--popsize", type=int, default=5)
-    ap.add_argument("--trials", type=int, default=8)
-    ap.add_argument("--heldout-trials", type=int, default=32)
-    ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
     out = run(a.problem, maxiter=a.maxiter, popsize=a.popsize, trials=a.trials,
               heldout_trials=a.heldout_trials, seed=a.seed)  # fmt: skip

@@ -23,11 +23,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from optimizers.evaluation.stats import wilson_rate
+from optimizers.experiments.reproduce.rows.cells import rank_list
 
 
 def _records(paths: list[Path]) -> list[dict[str, Any]]:
@@ -43,14 +44,33 @@ def _knob(setting: dict[str, Any]) -> str:
     return ",".join(sorted(setting)) if setting else "base"
 
 
+def _knob_colours(recs: list[dict[str, Any]]) -> dict[str, str]:
+    """One colour per knob (the set of settings changed), in name order."""
+    return {k: f"C{i}" for i, k in enumerate(sorted({_knob(r["setting"]) for r in recs}))}
+
+
+def _axes(figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    """A figure with one axes (no pyplot state, no backend: it is only saved)."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots()
+
+
+def _save(fig: Figure, ax: Axes, out: Path, title: str, **legend: Any) -> None:
+    """Title, legend (fontsize 7 unless given) and the PNG at 130 dpi."""
+    ax.set_title(title, fontsize=9)
+    ax.legend(**{"fontsize": 7, **legend})
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=130)
+
+
 def tradeoff(paths: list[Path], out: Path, title: str) -> None:
     """gamma(1) +- 1.96 SE against FC (Wilson 95%) per (setting, J); colour = knob."""
     recs = _records(paths)
-    knobs = sorted({_knob(r["setting"]) for r in recs})
-    colours = {k: f"C{i}" for i, k in enumerate(knobs)}
+    colours = _knob_colours(recs)
     Js = sorted({tuple(round(v, 3) for v in r["J"]) for r in recs})
     markers = dict(zip(Js, "osD^v<>ph*", strict=False))
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = _axes((8, 5.5))
     for r in recs:
         fc = r["fc"]
         g, se = r["gamma"][0], r["gamma_sem"][0]
@@ -73,8 +93,8 @@ def tradeoff(paths: list[Path], out: Path, title: str) -> None:
         if label:
             ax.annotate(label, (100 * fc["p"], g), fontsize=6, xytext=(3, 2),
                         textcoords="offset points")  # fmt: skip
-    for k in knobs:
-        ax.plot([], [], "o", color=colours[k], label=k)
+    for k, c in colours.items():
+        ax.plot([], [], "o", color=c, label=k)
     for J, m in markers.items():
         ax.plot([], [], m, color="0.4", label="J = " + ",".join(f"{v:g}" for v in J))
     ax.plot([], [], "x", color="k", label="some trials broke up")
@@ -82,17 +102,12 @@ def tradeoff(paths: list[Path], out: Path, title: str) -> None:
     ax.axhline(1 / 3, color="0.5", ls="--", lw=0.8)
     ax.set_xlabel("FC, % of held-out trials (Wilson 95%)")
     ax.set_ylabel("gamma(1) (+- 1.96 SE)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=6, loc="best", ncol=2)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
+    _save(fig, ax, out, title, fontsize=6, loc="best", ncol=2)
 
 
 def gamma_n(items: list[str], out: Path, title: str) -> None:
     """gamma(n) with 95% bands of `flock-opt evaluate` JSON files ("path:label")."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = _axes((7.5, 4.8))
     for i, item in enumerate(items):
         path, _, label = item.partition(":")
         d = json.loads(Path(path).read_text(encoding="utf-8"))
@@ -107,12 +122,7 @@ def gamma_n(items: list[str], out: Path, title: str) -> None:
     ax.axvspan(7, 14, color="0.9", zorder=-1)
     ax.set_xlabel("neighbour rank n")
     ax.set_ylabel("gamma(n)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
+    _save(fig, ax, out, title)
 
 
 def n_star(gamma: list[float]) -> int:
@@ -126,9 +136,8 @@ def n_star(gamma: list[float]) -> int:
 def shape(paths: list[Path], out: Path, title: str) -> None:
     """gamma(1) against n* for the (setting, J) pairs with no collision and no break-up."""
     recs = [r for r in _records(paths) if r["fc"]["count"] == 0 and r["breakup"]["count"] == 0]
-    knobs = sorted({_knob(r["setting"]) for r in recs})
-    colours = {k: f"C{i}" for i, k in enumerate(knobs)}
-    fig, ax = plt.subplots(figsize=(7.5, 5))
+    colours = _knob_colours(recs)
+    fig, ax = _axes((7.5, 5))
     rng = np.random.default_rng(0)  # horizontal jitter only, to separate equal n*
     for r in recs:
         x = n_star(r["gamma"]) + rng.uniform(-0.15, 0.15)
@@ -137,40 +146,18 @@ def shape(paths: list[Path], out: Path, title: str) -> None:
         label = ",".join(f"{k}={v}" for k, v in r["setting"].items()) or "base"
         ax.annotate(label, (x, r["gamma"][0]), fontsize=6, xytext=(3, 2),
                     textcoords="offset points")  # fmt: skip
-    for k in knobs:
-        ax.plot([], [], "o", color=colours[k], label=k)
+    for k, c in colours.items():
+        ax.plot([], [], "o", color=c, label=k)
     ax.axhline(0.6, color="k", ls=":", lw=0.8)
     ax.axvline(6, color="0.5", ls="--", lw=0.8)
     ax.set_xlabel("n*: gamma(n) > 1/3 for every n <= n* (point estimates)")
     ax.set_ylabel("gamma(1) (+- 1.96 SE)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
-
-
-def _ranges(ns: list[int]) -> str:
-    """[1, 2, 3, 5] -> "1-3, 5"; [] -> "none"."""
-    if not ns:
-        return "none"
-    parts, start, prev = [], ns[0], ns[0]
-    for n in [*ns[1:], None]:
-        if n is not None and n == prev + 1:
-            prev = n
-            continue
-        parts.append(f"{start}-{prev}" if prev > start else f"{start}")
-        if n is not None:
-            start = prev = n
-    return ", ".join(parts)
+    _save(fig, ax, out, title)
 
 
 def _rate(p: float, m: int) -> str:
     """A share of m trials as "x% [low, high]" (Wilson 95%)."""
-    from optimizers.experiments.reproduce.common import rate
-
-    r = rate(np.arange(m) < round(p * m))
+    r = wilson_rate(np.arange(m) < round(p * m))
     return f"{100 * r['p']:.1f}% [{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}]"
 
 
@@ -202,8 +189,8 @@ def summary(items: list[str]) -> None:
         print(
             f"| {label or path} | {m} | {_rate(d['fc'], m)} | {_rate(d['breakup_rate'], m)} "
             f"| {_at(g, se, 1)} | {_at(g, se, 6)} | {g[mid].mean():.3f} | {_at(g, se, 25)} "
-            f"| {_ranges(above)} "
-            f"| {_ranges(below)} |"
+            f"| {rank_list(above)} "
+            f"| {rank_list(below)} |"
         )
 
 
@@ -211,18 +198,18 @@ def main(argv: list[str] | None = None) -> int:
     """Draw one figure."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="what", required=True)
-    t = sub.add_parser("tradeoff")
-    t.add_argument("jsonl", nargs="+", type=Path)
-    t.add_argument("--out", type=Path, required=True)
-    t.add_argument("--title", default="gamma(1) against FC on held-out trials")
-    g = sub.add_parser("gamma-n")
-    g.add_argument("items", nargs="+", help="evaluate.json[:label]")
-    g.add_argument("--out", type=Path, required=True)
-    g.add_argument("--title", default="gamma(n), 95% bands; grey: 7 <= n <= 14")
-    h = sub.add_parser("shape")
-    h.add_argument("jsonl", nargs="+", type=Path)
-    h.add_argument("--out", type=Path, required=True)
-    h.add_argument("--title", default="collision-free and break-up-free pairs: gamma(1) against n*")
+    for name, title in (
+        ("tradeoff", "gamma(1) against FC on held-out trials"),
+        ("gamma-n", "gamma(n), 95% bands; grey: 7 <= n <= 14"),
+        ("shape", "collision-free and break-up-free pairs: gamma(1) against n*"),
+    ):
+        f = sub.add_parser(name)
+        if name == "gamma-n":
+            f.add_argument("items", nargs="+", help="evaluate.json[:label]")
+        else:
+            f.add_argument("jsonl", nargs="+", type=Path)
+        f.add_argument("--out", type=Path, required=True)
+        f.add_argument("--title", default=title)
     s = sub.add_parser("summary")
     s.add_argument("items", nargs="+", help="evaluate.json[:label]")
     args = ap.parse_args(argv)

@@ -32,7 +32,7 @@ import numpy as np
 from optimizers import heldout_seeds
 from optimizers.cli import key_values as _key_values
 from optimizers.evaluation.objective import FlockObjective
-from optimizers.experiments.reproduce.common import rate
+from optimizers.evaluation.stats import wilson_rate as rate
 
 
 def parse_setting(text: str) -> dict[str, Any]:

@@ -12,9 +12,9 @@ command, so that each starts from a clean interpreter as a user's would):
   observation, 2 trials, budget 12 episodes, 4 held-out trials, seed 3;
 - `flock-opt optimize --resume` of a finished run (must print, not re-run);
 - `flock-opt compare` of ga, cmaes, random x seeds 0, 1 at the same sizes;
-- `flock-opt reproduce all` with the tiny settings of tests/optimizers/experiments/reproduce (3
-  trials, 30 agents, 2 samples, 1 GA generation, 1 GA run, 2 GA trials, 2
-  survey weights), which runs every target and every part once.
+- `flock-opt reproduce all` with `SMOKE_ARGS` of optimizers/experiments/reproduce/runner.py
+  (3 trials, 30 agents, 2 samples, 1 GA generation, 1 GA run, 2 GA trials, 2
+  survey weights; the tests' settings), which runs every target and part once.
 
 What is hashed: every *.json, *.csv and *.md file written, after
 canonicalisation that removes what legitimately changes from run to run:
@@ -59,21 +59,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from optimizers.experiments.reproduce.runner import SMOKE_ARGS
+
 TINY_ENV = ["--env-kwarg", "n_agents=30", "--env-kwarg", "n_samples=2"]
 TINY_RUN = ["--trials", "2", "--heldout-trials", "4", "--budget-episodes", "12", "--quiet"]
 OPTIMIZERS = ("ga", "cmaes", "sa", "random", "ppo", "sac", "ppo-shared")
-REPRODUCE_TINY = [
-    "--trials", "3",
-    "--param", "n_agents=30",
-    "--param", "n_samples=2",
-    "--nmax", "8",
-    "--generations", "1",
-    "--ga-runs", "1",
-    "--ga-trials", "2",
-    "--survey-weights", "2",
-    "--batch", "64",
-    "--quiet",
-]  # fmt: skip
+REPRODUCE_TINY = list(SMOKE_ARGS)  # the same flags as the tests' `reproduce all`
 DROP_KEYS = {"wall_seconds", "wall_median_s", "wall_total_s", "command", "meta"}
 
 

@@ -42,6 +42,22 @@ ALL_TARGETS: dict[str, str] = {**TARGETS, **PARTS}
 
 DEFAULT_OUT = "reproduce_out"
 
+#: Flags of a smoke run of every target in about a minute (3 trials, 30 agents,
+#: 2 samples, a one-generation GA): the tests' `reproduce all` and the
+#: outputs-unchanged check (tools/check_outputs.py) both run exactly these.
+SMOKE_ARGS: tuple[str, ...] = (
+    "--trials", "3",
+    "--param", "n_agents=30",
+    "--param", "n_samples=2",
+    "--nmax", "8",
+    "--generations", "1",
+    "--ga-runs", "1",
+    "--ga-trials", "2",
+    "--survey-weights", "2",
+    "--batch", "64",
+    "--quiet",
+)  # fmt: skip
+
 
 def _key_value(text: str) -> tuple[str, Any]:
     key, sep, value = text.partition("=")

@@ -8,7 +8,19 @@ from typing import Any
 
 from optimizers.experiments.reproduce.settings import STEM_SEP
 
-__all__ = ["Row", "command_cell", "files", "load", "pct", "pm", "rank_list", "seed_cell"]
+__all__ = [
+    "Row",
+    "command_cell",
+    "files",
+    "gamma_at",
+    "kv_label",
+    "load",
+    "pct",
+    "pm",
+    "rank_list",
+    "ranks_cell",
+    "seed_cell",
+]
 
 
 Row = tuple[str, str, str, str, str, str]
@@ -62,3 +74,23 @@ def files(out: Path, stem: str) -> list[Path]:
     """`<stem>.json` (default reading) first, then `<stem>__<suffix>.json` in name order."""
     first = [out / f"{stem}.json"] if (out / f"{stem}.json").is_file() else []
     return first + sorted(out.glob(f"{stem}{STEM_SEP}*.json"))
+
+
+def kv_label(d: dict[str, Any]) -> str:
+    """A reading's overrides as "k=v, k=v"."""
+    return ", ".join(f"{k}={v}" for k, v in d.items())
+
+
+def gamma_at(v: dict[str, Any], ranks: tuple[int, ...] = (1, 6, 10, 25)) -> list[str]:
+    """gamma(n) +- SE at the given ranks of a result ("-" beyond its measured ranks)."""
+    g, e = v["gamma"], v["gamma_sem"]
+    return [pm(g[k - 1], e[k - 1]) if k <= len(g) else "-" for k in ranks]
+
+
+def ranks_cell(v: dict[str, Any]) -> str:
+    """gamma(1) +- SE and the ranks with gamma above and below 1/3 (by > 2 SE)."""
+    return (
+        f"{pm(v['gamma'][0], v['gamma_sem'][0])}; above n = "
+        f"{rank_list(v['ranks_above_isotropic'])}; below n = "
+        f"{rank_list(v['ranks_below_isotropic'])}"
+    )

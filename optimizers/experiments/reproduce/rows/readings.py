@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -71,10 +72,38 @@ def rate_agrees(p: float, m: int, paper: float) -> bool:
     return abs(p - paper) <= 1.96 * var**0.5
 
 
-def _verdict(hits: list[str], cells: int) -> str:
-    if not cells:
-        return "not run"
-    return ("agrees: " + ", ".join(hits)) if hits else "neither reading agrees"
+class _Verdicts:
+    """One row of the side-by-side table: a cell per reading and who agrees with the paper."""
+
+    def __init__(self) -> None:
+        self.cells: list[str] = []
+        self.hits: list[str] = []
+        self.judged = 0
+
+    def present(self, by_reading: dict[str, Any]) -> Iterator[tuple[str, Any]]:
+        """(label, data) of every reading that ran; a "-" cell for the others, in order."""
+        for lbl, d in by_reading.items():
+            if d:
+                yield lbl, d
+            else:
+                self.cells.append("-")
+
+    def judge(self, ok: bool, who: str) -> str:
+        """Count one comparison with the paper; " *" if it agrees."""
+        self.judged += 1
+        if ok:
+            self.hits.append(who)
+        return " *" if ok else ""
+
+    def row(self, quantity: str, paper: str, rule: str = "") -> tuple[str, ...]:
+        """(quantity, paper, a cell per reading, verdict)."""
+        if not self.judged:
+            verdict = "not run"
+        elif self.hits:
+            verdict = "agrees: " + ", ".join(self.hits)
+        else:
+            verdict = "neither reading agrees"
+        return (quantity, paper, *self.cells, verdict + rule)
 
 
 def _by_border(d: dict[str, Any]) -> dict[str, Any]:
@@ -102,207 +131,129 @@ def _table3(out: Path) -> list[tuple[str, ...]]:
         p = next((d[case]["paper"] for d in t3.values() if d), None)
         if p is None:
             break
-        cells, hits, n = [], [], 0
-        for lbl, d in t3.items():
-            if not d:
-                cells.append("-")
-                continue
+        v = _Verdicts()
+        for lbl, d in v.present(t3):
             c = d[case]
-            parts = []
-            for b, v in _by_border(c).items():
-                n += 1
-                ok = gamma_agrees(v["gamma"], v["gamma_sem"], v["gamma_sd_trials"], p["gamma"])
-                if ok:
-                    hits.append(f"{lbl}/{b}")
-                parts.append(f"{b} {v['gamma']:.3f} +- {v['gamma_sem']:.3f}{' *' if ok else ''}")
-            cells.append("; ".join(parts) + f" [SD {c['gamma_sd']:.3f}]")
-        table.append(
-            (
-                f"Table 3 {case.capitalize()}: gamma(1) [SD]",
-                f"{p['gamma']:.3f} [{p['gamma_sd']}]",
-                *cells,
-                _verdict(hits, n),
-            )
-        )
-        cells, hits, n = [], [], 0
-        for lbl, d in t3.items():
-            if not d:
-                cells.append("-")
-                continue
+            parts = [
+                f"{b} {x['gamma']:.3f} +- {x['gamma_sem']:.3f}"
+                + v.judge(
+                    gamma_agrees(x["gamma"], x["gamma_sem"], x["gamma_sd_trials"], p["gamma"]),
+                    f"{lbl}/{b}",
+                )
+                for b, x in _by_border(c).items()
+            ]
+            v.cells.append("; ".join(parts) + f" [SD {c['gamma_sd']:.3f}]")
+        name = f"Table 3 {case.capitalize()}"
+        table.append(v.row(f"{name}: gamma(1) [SD]", f"{p['gamma']:.3f} [{p['gamma_sd']}]"))
+        v = _Verdicts()
+        for lbl, d in v.present(t3):
             c = d[case]
-            n += 1
-            ok = rate_agrees(c["fc"], c["trials"], p["fc"])
-            if ok:
-                hits.append(lbl)
-            cells.append(f"{pct(c['fc'], c['fc_ci95'])}{' *' if ok else ''} ({c['trials']})")
-        table.append(
-            (
-                f"Table 3 {case.capitalize()}: FC [95% CI]",
-                pct(p["fc"]),
-                *cells,
-                _verdict(hits, n),
-            )
-        )
+            mark = v.judge(rate_agrees(c["fc"], c["trials"], p["fc"]), lbl)
+            v.cells.append(f"{pct(c['fc'], c['fc_ci95'])}{mark} ({c['trials']})")
+        table.append(v.row(f"{name}: FC [95% CI]", pct(p["fc"])))
     return table
 
 
 def _j3_sweep(out: Path) -> list[tuple[str, ...]]:
     """The J3 sweep: the gamma(1) peak and the FC curve under each reading."""
-    table: list[tuple[str, ...]] = []
     js = {lbl: _load_suffix(out, "j3_sweep", sfx) for lbl, sfx in READINGS}
-    if any(js.values()):
-        cells, hits, n = [], [], 0
-        for lbl, d in js.items():
-            if not d:
-                cells.append("-")
-                continue
-            parts = []
-            for b, v in _by_border(d).items():
-                n += 1
-                k = d["j3"].index(v["gamma_peak_j3"])
-                ok = abs(v["gamma_peak"] - 0.70) <= 1.96 * v["gamma_sem"][k] * 2**0.5 and (
-                    abs(v["gamma_peak_j3"] - 1.2) <= 0.2
-                )
-                if ok:
-                    hits.append(f"{lbl}/{b}")
-                parts.append(
-                    f"{b} {v['gamma_peak']:.3f} +- {v['gamma_sem'][k]:.3f} at "
-                    f"{v['gamma_peak_j3']}{' *' if ok else ''}"
-                )
-            cells.append("; ".join(parts) + f" ({d['trials']} per J3)")
-        table.append(
-            (
-                "J3 sweep: gamma(1) peak, at J3",
-                "about 0.70 at 1.2",
-                *cells,
-                _verdict(hits, n),
+    if not any(js.values()):
+        return []
+    peak = _Verdicts()
+    for lbl, d in peak.present(js):
+        parts = []
+        for b, x in _by_border(d).items():
+            k = d["j3"].index(x["gamma_peak_j3"])
+            ok = abs(x["gamma_peak"] - 0.70) <= 1.96 * x["gamma_sem"][k] * 2**0.5 and (
+                abs(x["gamma_peak_j3"] - 1.2) <= 0.2
             )
+            parts.append(
+                f"{b} {x['gamma_peak']:.3f} +- {x['gamma_sem'][k]:.3f} at "
+                f"{x['gamma_peak_j3']}{peak.judge(ok, f'{lbl}/{b}')}"
+            )
+        peak.cells.append("; ".join(parts) + f" ({d['trials']} per J3)")
+    fcs = _Verdicts()
+    for lbl, d in fcs.present(js):
+        ok = d["fc_monotone_nonincreasing"] and d["fc_first_zero_j3"] in (1.2, 1.4, 1.6)
+        fc = ", ".join(f"{100 * f:.1f}" for f in d["fc"])
+        fcs.cells.append(
+            f"FC% {fc}; first 0 at {d['fc_first_zero_j3']}; monotone "
+            f"{d['fc_monotone_nonincreasing']}{fcs.judge(ok, lbl)}"
         )
-        cells, hits, n = [], [], 0
-        for lbl, d in js.items():
-            if not d:
-                cells.append("-")
-                continue
-            n += 1
-            ok = d["fc_monotone_nonincreasing"] and d["fc_first_zero_j3"] in (
-                1.2,
-                1.4,
-                1.6,
-            )
-            if ok:
-                hits.append(lbl)
-            fc = ", ".join(f"{100 * f:.1f}" for f in d["fc"])
-            cells.append(
-                f"FC% {fc}; first 0 at {d['fc_first_zero_j3']}; monotone "
-                f"{d['fc_monotone_nonincreasing']}{' *' if ok else ''}"
-            )
-        table.append(
-            (
-                "J3 sweep: FC at J3 = 0.2..2.0",
-                "falls monotonically to 0 near 1.4",
-                *cells,
-                _verdict(hits, n),
-            )
-        )
-    return table
+    return [
+        peak.row("J3 sweep: gamma(1) peak, at J3", "about 0.70 at 1.2"),
+        fcs.row("J3 sweep: FC at J3 = 0.2..2.0", "falls monotonically to 0 near 1.4"),
+    ]
 
 
 def _ga(out: Path) -> list[tuple[str, ...]]:
     """The metric GA: each run's best search fitness, held-out gamma(1) and J."""
-    table: list[tuple[str, ...]] = []
     ga = {lbl: _ga_runs(out, sfx) for lbl, sfx in READINGS}
-    if any(ga.values()):
-        cells, hits, n = [], [], 0
-        for lbl, d in ga.items():
-            if not d:
-                cells.append("-")
+    if not any(ga.values()):
+        return []
+    v = _Verdicts()
+    for lbl, runs in v.present(ga):
+        parts = []
+        for r in runs:
+            if r["J"] is None:
+                parts.append(f"seed {r['seed']}: none feasible")
                 continue
-            parts = []
-            for r in d:
-                if r["J"] is None:
-                    parts.append(f"seed {r['seed']}: none feasible")
-                    continue
-                n += 1
-                h = r["heldout"]
-                ok = abs(r["best_search_gamma"] - 0.796) <= 0.02
-                if ok:
-                    hits.append(f"{lbl}/seed {r['seed']}")
-                hb = ", ".join(f"{b} {v['gamma']:.3f}" for b, v in _by_border(h).items())
-                parts.append(
-                    f"seed {r['seed']} (fitness {r.get('fitness_border', 'none')}): best "
-                    f"{r['best_search_gamma']:.3f}{' *' if ok else ''}, held-out {hb}, "
-                    f"J = {tuple(round(v, 2) for v in r['J'])}"
-                )
-            cells.append("; ".join(parts))
-        table.append(
-            (
-                "GA: best search fitness; held-out gamma(1); J (max 1)",
-                "0.795, 0.797, 0.797; J = (0.27, 0.64, 1), (0.23, 0.70, 1), (0.19, 0.90, 1)",
-                *cells,
-                _verdict(hits, n) + " (rule: best search within 0.02 of 0.796)",
+            mark = v.judge(abs(r["best_search_gamma"] - 0.796) <= 0.02, f"{lbl}/seed {r['seed']}")
+            hb = ", ".join(f"{b} {x['gamma']:.3f}" for b, x in _by_border(r["heldout"]).items())
+            parts.append(
+                f"seed {r['seed']} (fitness {r.get('fitness_border', 'none')}): best "
+                f"{r['best_search_gamma']:.3f}{mark}, held-out {hb}, "
+                f"J = {tuple(round(x, 2) for x in r['J'])}"
             )
+        v.cells.append("; ".join(parts))
+    return [
+        v.row(
+            "GA: best search fitness; held-out gamma(1); J (max 1)",
+            "0.795, 0.797, 0.797; J = (0.27, 0.64, 1), (0.23, 0.70, 1), (0.19, 0.90, 1)",
+            " (rule: best search within 0.02 of 0.796)",
         )
-    return table
+    ]
+
+
+def _optimal_cell(q: str, x: dict[str, Any]) -> tuple[bool, str]:
+    """Does one border's result of the paper's J agree on quantity q, and its text."""
+    if q == "gamma(1)":
+        ok = gamma_agrees(x["gamma"][0], x["gamma_sem"][0], x["gamma_sd_trials"][0], 0.797)
+        return ok, f"{x['gamma'][0]:.3f} +- {x['gamma_sem'][0]:.3f}"
+    below = x["ranks_below_isotropic"]
+    run = _first_run(below)
+    ok = run is not None and abs(run[0] - 7) <= 1 and abs(run[1] - 14) <= 1
+    return ok, rank_list(below)
 
 
 def _optimal_metric(out: Path) -> list[tuple[str, ...]]:
     """The optimal metric flock (the paper's J): gamma(1), the ranks below 1/3, R^3(n)."""
-    table: list[tuple[str, ...]] = []
     om = {lbl: _load_suffix(out, "optimal_metric", sfx) for lbl, sfx in READINGS}
-    if any(om.values()):
-        for q, paper in (
-            ("gamma(1)", 0.797),
-            ("ranks with gamma < 1/3 (by > 2 SE)", "7-14"),
-        ):
-            cells, hits, n = [], [], 0
-            for lbl, d in om.items():
-                if not d:
-                    cells.append("-")
-                    continue
-                parts = []
-                for b, v in _by_border(d["paper_J"]).items():
-                    n += 1
-                    if q == "gamma(1)":
-                        ok = gamma_agrees(
-                            v["gamma"][0],
-                            v["gamma_sem"][0],
-                            v["gamma_sd_trials"][0],
-                            0.797,
-                        )
-                        txt = f"{v['gamma'][0]:.3f} +- {v['gamma_sem'][0]:.3f}"
-                    else:
-                        below = v["ranks_below_isotropic"]
-                        run = _first_run(below)
-                        ok = run is not None and abs(run[0] - 7) <= 1 and abs(run[1] - 14) <= 1
-                        txt = rank_list(below)
-                    if ok:
-                        hits.append(f"{lbl}/{b}")
-                    parts.append(f"{b} {txt}{' *' if ok else ''}")
-                cells.append("; ".join(parts) + f" ({d['paper_J']['trials']})")
-            rule = "" if q == "gamma(1)" else " (rule: first run of ranks starts and ends within 1)"
-            table.append(
-                (
-                    f"Optimal metric flock (paper's J): {q}",
-                    str(paper),
-                    *cells,
-                    _verdict(hits, n) + rule,
-                )
-            )
-        cells = []
-        for _lbl, d in om.items():
-            if not d:
-                cells.append("-")
-                continue
-            rr = d["paper_J"]["r3_ratio_to_n1"]
-            cells.append(", ".join(f"{rr[k - 1]:.2f}" for k in (4, 8, 10, 25) if k <= len(rr)))
-        table.append(
-            (
-                "Optimal metric flock: R^3(n)/R^3(1) at n = 4, 8, 10, 25",
-                "nearly flat up to n = 8..10",
-                *cells,
-                "see the discussion",
-            )
+    if not any(om.values()):
+        return []
+    table: list[tuple[str, ...]] = []
+    for q, paper in (("gamma(1)", 0.797), ("ranks with gamma < 1/3 (by > 2 SE)", "7-14")):
+        v = _Verdicts()
+        for lbl, d in v.present(om):
+            parts = []
+            for b, x in _by_border(d["paper_J"]).items():
+                ok, txt = _optimal_cell(q, x)
+                parts.append(f"{b} {txt}{v.judge(ok, f'{lbl}/{b}')}")
+            v.cells.append("; ".join(parts) + f" ({d['paper_J']['trials']})")
+        rule = "" if q == "gamma(1)" else " (rule: first run of ranks starts and ends within 1)"
+        table.append(v.row(f"Optimal metric flock (paper's J): {q}", str(paper), rule))
+    r3 = _Verdicts()
+    for _lbl, d in r3.present(om):
+        rr = d["paper_J"]["r3_ratio_to_n1"]
+        r3.cells.append(", ".join(f"{rr[k - 1]:.2f}" for k in (4, 8, 10, 25) if k <= len(rr)))
+    table.append(
+        (
+            "Optimal metric flock: R^3(n)/R^3(1) at n = 4, 8, 10, 25",
+            "nearly flat up to n = 8..10",
+            *r3.cells,
+            "see the discussion",  # no rule: a shape, judged in the text
         )
+    )
     return table
 
 

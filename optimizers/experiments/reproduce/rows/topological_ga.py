@@ -10,9 +10,12 @@ from optimizers.experiments.reproduce.rows.cells import (
     Row,
     command_cell,
     files,
+    gamma_at,
+    kv_label,
     pct,
     pm,
     rank_list,
+    ranks_cell,
     seed_cell,
 )
 
@@ -22,7 +25,7 @@ __all__ = ["rows", "topological_ga_markdown"]
 def rows(tg: dict[str, Any]) -> list[Row]:
     """The table rows of one JSON file of the target."""
     table: list[Row] = []
-    reading = ", ".join(f"{k}={v}" for k, v in tg["reading"].items())
+    reading = kv_label(tg["reading"])
     for r in [*tg["runs"], *tg["baselines"]]:
         name = "GA" if r["optimizer"] == "ga" else r["optimizer"]
         if r["J"] is None:
@@ -56,9 +59,7 @@ def rows(tg: dict[str, Any]) -> list[Row]:
                 (
                     f"{tag}: gamma(1); ranks with gamma > 1/3, < 1/3 (by > 2 SE), border {b}",
                     "n <= 6 above; none below",
-                    f"{pm(c['gamma'][0], c['gamma_sem'][0])}; above n = "
-                    f"{rank_list(c['ranks_above_isotropic'])}; below n = "
-                    f"{rank_list(c['ranks_below_isotropic'])}",
+                    ranks_cell(c),
                     str(t["trials"]),
                     seed,
                     command_cell(tg),
@@ -149,8 +150,7 @@ def topological_ga_markdown(out: Path) -> str:
         )
         for lbl, c in (("topological", t), ("metric optimum", m)):
             for b, v in c["borders"].items():
-                g, e = v["gamma"], v["gamma_sem"]
-                cells = [pm(g[k - 1], e[k - 1]) if k <= len(g) else "-" for k in (1, 6, 10, 25)]
+                cells = gamma_at(v)
                 text += (
                     f"| {lbl}, {b} | "
                     + " | ".join(cells)

@@ -10,9 +10,11 @@ from optimizers.experiments.reproduce.rows.cells import (
     Row,
     command_cell,
     files,
+    gamma_at,
+    kv_label,
     pct,
-    pm,
     rank_list,
+    ranks_cell,
     seed_cell,
 )
 
@@ -23,7 +25,7 @@ def rows(to: dict[str, Any]) -> list[Row]:
     """The table rows of one JSON file of the target."""
     table: list[Row] = []
     for o in to["optima"]:
-        reading = ", ".join(f"{k}={v}" for k, v in o["reading"].items())
+        reading = kv_label(o["reading"])
         J = tuple(round(v, 3) for v in o["J"])
         tag = f"Topological `{reading}`, GA seed {o['seed']} optimum J={J}"
         seed = seed_cell(to, f"topological-optima/seed{o['seed']}")
@@ -34,9 +36,7 @@ def rows(to: dict[str, Any]) -> list[Row]:
                         f"{tag}, {start} start: gamma(1); ranks with gamma > 1/3, < 1/3 "
                         f"(by > 2 SE), border {b}",
                         "n <= 6 above; none below",
-                        f"{pm(v['gamma'][0], v['gamma_sem'][0])}; above n = "
-                        f"{rank_list(v['ranks_above_isotropic'])}; below n = "
-                        f"{rank_list(v['ranks_below_isotropic'])}",
+                        ranks_cell(v),
                         str(c["trials"]),
                         seed,
                         command_cell(to),
@@ -125,8 +125,7 @@ def topological_optima_markdown(out: Path) -> str:
             for start, c in o["starts"].items():
                 rr = c["r3_ratio_to_n1"]
                 for b, v in c["borders"].items():
-                    g, e = v["gamma"], v["gamma_sem"]
-                    cells = [pm(g[k - 1], e[k - 1]) if k <= len(g) else "-" for k in (1, 6, 10, 25)]
+                    cells = gamma_at(v)
                     text += (
                         f"| {o['seed']}, {start}, {b} | {c['trials']} | "
                         + " | ".join(cells)

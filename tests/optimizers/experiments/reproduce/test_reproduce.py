@@ -16,20 +16,9 @@ import numpy as np
 import pytest
 
 from optimizers.experiments.reproduce import add_parser, common, main
-from optimizers.experiments.reproduce.runner import ALL_TARGETS, build_parser
+from optimizers.experiments.reproduce.runner import ALL_TARGETS, SMOKE_ARGS, build_parser
 
-TINY = [
-    "--trials", "3",
-    "--param", "n_agents=30",
-    "--param", "n_samples=2",
-    "--nmax", "8",
-    "--generations", "1",
-    "--ga-runs", "1",
-    "--ga-trials", "2",
-    "--survey-weights", "2",
-    "--batch", "64",
-    "--quiet",
-]  # fmt: skip
+TINY = list(SMOKE_ARGS)
 
 FILES = {
     "table3": ("table3", ["table3_angular_maps"]),
@@ -220,14 +209,10 @@ def test_add_parser_plugs_into_a_cli() -> None:
     assert callable(args.func)
 
 
-def test_flock_opt_cli_runs_reproduce(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
-) -> None:
+def test_flock_opt_cli_runs_reproduce(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     from optimizers import cli
 
-    hook = "optimizers.experiments.reproduce:add_parser"
-    if hook not in cli.SUBCOMMANDS:  # until the lead wires it in
-        monkeypatch.setattr(cli, "SUBCOMMANDS", [*cli.SUBCOMMANDS, hook])
+    assert any(h.endswith("reproduce:add_parser") for h in cli.SUBCOMMANDS)
     assert cli.main(["reproduce", "border-bias", "--out", str(tmp_path), "--json", *TINY]) == 0
     assert json.loads(capsys.readouterr().out)["trials"] == 3
     assert (tmp_path / "border_bias.png").is_file()
