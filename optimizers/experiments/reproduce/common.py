@@ -9,7 +9,7 @@ Each name is defined once, in the module that owns it:
     settings   Settings, model_params, params_dict, the paper's constants
     trials     experiment_seeds (common.seeds' tagged streams), observe, Trials
     output     write_json (with the "meta" block), dumps, scaled, Timer
-    figures    figure (a PNG per figure, no pyplot), mollweide, plot_gamma_n
+    figures    figure (a PNG per figure, no pyplot), mollweide, plot_gamma_n, plot_r3, ...
     optimizers.evaluation.batch   trial_states (one flock per seed, as reset(seed))
     optimizers.evaluation.stats   ISOTROPIC, mean_sem (NaN-aware, with sd), rate (Wilson)
 """
@@ -21,10 +21,13 @@ from optimizers.evaluation.stats import ISOTROPIC
 from optimizers.evaluation.stats import nan_mean_sem_sd as mean_sem
 from optimizers.evaluation.stats import wilson_rate as rate
 from optimizers.experiments.reproduce.figures import (
+    errorbars,
     figure,
     mark_starlings,
     mollweide,
     plot_gamma_n,
+    plot_r3,
+    plot_structure,
 )
 from optimizers.experiments.reproduce.output import (
     START_COMMIT,
@@ -66,6 +69,7 @@ __all__ = [
     "Trials",
     "border_gamma",
     "dumps",
+    "errorbars",
     "experiment_seeds",
     "figure",
     "gamma_summary",
@@ -77,6 +81,8 @@ __all__ = [
     "observe_batch",
     "params_dict",
     "plot_gamma_n",
+    "plot_r3",
+    "plot_structure",
     "progress_bar",
     "rate",
     "scaled",

@@ -19,7 +19,15 @@ from matplotlib.figure import Figure
 from optimizers.evaluation.stats import ISOTROPIC
 from optimizers.experiments.reproduce.settings import STARLING, Settings
 
-__all__ = ["figure", "mark_starlings", "mollweide", "plot_gamma_n"]
+__all__ = [
+    "errorbars",
+    "figure",
+    "mark_starlings",
+    "mollweide",
+    "plot_gamma_n",
+    "plot_r3",
+    "plot_structure",
+]
 
 
 @contextmanager
@@ -106,3 +114,42 @@ def plot_gamma_n(ax: Axes, n: Sequence[int], curves: Sequence[tuple[str, Any, An
     ax.set_xlabel("neighbour rank n")
     ax.set_ylabel("gamma(n)")
     ax.legend(fontsize=7)
+
+
+def errorbars(
+    ax: Axes, y: Sequence[float], sem: Sequence[float], label: str, n: Sequence[float] | None = None
+) -> None:
+    """Y +- sem against n (default the ranks 1..len(y)), in the targets' one marker style."""
+    x = list(range(1, len(y) + 1)) if n is None else n
+    ax.errorbar(x, y, yerr=sem, marker="o", ms=3, capsize=2, label=label)
+
+
+def plot_r3(
+    ax: Axes,
+    curves: Sequence[tuple[str, Any, Any]],
+    title: str,
+    *,
+    legend_size: float = 8,
+    title_size: float = 9,
+) -> None:
+    """R^3(n) curves (label, r3 (n_max,) in m^3, sem (n_max,)) of final states."""
+    for label, r3, sem in curves:
+        errorbars(ax, r3, sem, label)
+    ax.set_xlabel("neighbour rank n")
+    ax.set_ylabel("R^3(n) [m^3]")
+    ax.legend(fontsize=legend_size)
+    ax.set_title(title, fontsize=title_size)
+
+
+def plot_structure(
+    a0: Axes, a1: Axes, curves: Sequence[tuple[str, dict[str, Any]]], xlabel: str = "r [m]"
+) -> None:
+    """Gamma(r) on a0 and g(r) on a1 of (label, structure dict with r, Gamma, g and SEMs)."""
+    for label, s in curves:
+        a0.errorbar(s["r"], s["Gamma"], yerr=s["Gamma_sem"], ms=2, marker="o", label=label)
+        a1.errorbar(s["r"], s["g"], yerr=s["g_sem"], ms=2, marker="o", label=label)
+    a0.set_ylabel("Gamma(r) [m^-3]")
+    a1.set_ylabel("g(r) [m^-3]")
+    for a in (a0, a1):
+        a.set_xlabel(xlabel)
+        a.legend(fontsize=7)

@@ -206,15 +206,9 @@ def plot_best_weights(ax: Any, run: dict[str, Any], names: tuple[str, ...]) -> N
 def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> list[str]:
     written: list[str] = []
     good = [r for r in runs if r["generations"]]
+    panels = {"figsize": (4.2 * len(good), 3.6), "sharey": True, "squeeze": False}
     with common.figure(
-        settings,
-        f"{stem}_generations",
-        1,
-        len(good),
-        figsize=(4.2 * len(good), 3.6),
-        sharey=True,
-        squeeze=False,
-        written=written,
+        settings, f"{stem}_generations", 1, len(good), written=written, **panels
     ) as (_fig, axes):
         for ax, r in zip(axes[0], good, strict=True):
             plot_generations(ax, r, "")
@@ -223,14 +217,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> l
         axes[0][0].set_ylabel("population fitness gamma(1), 8 trials")
         axes[0][0].legend(fontsize=7)
     with common.figure(
-        settings,
-        f"{stem}_best_weights",
-        1,
-        len(good),
-        figsize=(4.2 * len(good), 3.6),
-        sharey=True,
-        squeeze=False,
-        written=written,
+        settings, f"{stem}_best_weights", 1, len(good), written=written, **panels
     ) as (_fig, axes):
         for ax, r in zip(axes[0], good, strict=True):
             plot_best_weights(ax, r, ("J1 cohesion", "J2 alignment", "J3 separation"))

@@ -146,22 +146,15 @@ def run(settings: common.Settings) -> dict[str, Any]:
         _fig,
         ax,
     ):
-        for k, lbl in (("paper_J", "paper J"), ("ga_J", "our GA J")):
-            if payload.get(k):
-                ax.errorbar(
-                    n,
-                    payload[k]["r3"],
-                    yerr=payload[k]["r3_sem"],
-                    marker="o",
-                    ms=3,
-                    capsize=2,
-                    label=f"metric, {lbl}",
-                )
-        ax.set_xlabel("neighbour rank n")
-        ax.set_ylabel("R^3(n) [m^3]")
+        curves = [
+            (f"metric, {lbl}", payload[k]["r3"], payload[k]["r3_sem"])
+            for k, lbl in (("paper_J", "paper J"), ("ga_J", "our GA J"))
+            if payload.get(k)
+        ]
+        common.plot_r3(
+            ax, curves, "R^3(n) of the final states (paper: flat up to n = 8..10, shaded)"
+        )
         ax.axvspan(8, 10, color="gray", alpha=0.1, lw=0)
-        ax.legend(fontsize=8)
-        ax.set_title("R^3(n) of the final states (paper: flat up to n = 8..10, shaded)", fontsize=9)
     with common.figure(
         settings,
         f"{stem}_angular_map",

@@ -270,17 +270,11 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
                 fontsize=8,
             )
         with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_f, ax):
-            for r in shown:
-                c = r["representative"]
-                n = list(range(1, len(c["r3"]) + 1))
-                ax.errorbar(
-                    n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=r["reading"]
-                )
-            ax.set_xlabel("neighbour rank n")
-            ax.set_ylabel("R^3(n) [m^3]")
-            ax.legend(fontsize=6)
-            ax.set_title(
+            common.plot_r3(
+                ax,
+                [(r["reading"], r["representative"]["r3"], r["representative"]["r3_sem"])
+                 for r in shown],
                 "topological R^3(n) of the final states (paper: increases monotonically)",
-                fontsize=9,
-            )
+                legend_size=6,
+            )  # fmt: skip
     return written

@@ -211,29 +211,24 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
             fontsize=9,
         )
     with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_fig, ax):
-        for lbl, c in (("topological GA optimum", best), ("metric optimum", met)):
-            ax.errorbar(n, c["r3"], yerr=c["r3_sem"], marker="o", ms=3, capsize=2, label=lbl)
-        ax.set_xlabel("neighbour rank n")
-        ax.set_ylabel("R^3(n) [m^3]")
-        ax.legend(fontsize=8)
-        ax.set_title("R^3(n) of the final states (paper: topological increases monotonically)",
-                     fontsize=8)  # fmt: skip
+        common.plot_r3(
+            ax,
+            [(lbl, c["r3"], c["r3_sem"])
+             for lbl, c in (("topological GA optimum", best), ("metric optimum", met))],
+            "R^3(n) of the final states (paper: topological increases monotonically)",
+            title_size=8,
+        )  # fmt: skip
     with common.figure(settings, f"{stem}_structure", 1, 2, figsize=(10, 4), written=written) as (
         _fig,
         (a0, a1),
     ):
-        for lbl, c, R0 in (
-            ("topological GA optimum", best, payload["params"]["R0"]),
-            ("metric optimum", met, common.model_params("metric", settings).R0),
-        ):
-            s = c["structure"]
-            a0.errorbar(s["r"], s["Gamma"], yerr=s["Gamma_sem"], ms=2, marker="o", label=lbl)
-            a1.errorbar(s["r"], s["g"], yerr=s["g_sem"], ms=2, marker="o", label=lbl)
+        common.plot_structure(
+            a0,
+            a1,
+            [("topological GA optimum", best["structure"]), ("metric optimum", met["structure"])],
+            "r [m] (dashed: R0 of each model)",
+        )
+        for R0 in (payload["params"]["R0"], common.model_params("metric", settings).R0):
             for a in (a0, a1):
                 a.axvline(R0, ls="--", lw=0.8, color="gray")
-        a0.set_ylabel("Gamma(r) [m^-3]")
-        a1.set_ylabel("g(r) [m^-3]")
-        for a in (a0, a1):
-            a.set_xlabel("r [m] (dashed: R0 of each model)")
-            a.legend(fontsize=7)
     return written

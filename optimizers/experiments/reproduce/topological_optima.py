@@ -228,34 +228,21 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
         a1.legend(fontsize=6)
         a1.set_title("gamma(n): hard-core (solid) against uniform (dashed) start", fontsize=9)
     with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_fig, ax):
-        for o in optima:
-            c = o["starts"]["hard-core"]
-            n = list(range(1, len(c["r3"]) + 1))
-            ax.errorbar(
-                n,
-                c["r3"],
-                yerr=c["r3_sem"],
-                marker="o",
-                ms=3,
-                capsize=2,
-                label=f"GA seed {o['seed']}",
+        curves = [
+            (
+                f"GA seed {o['seed']}",
+                o["starts"]["hard-core"]["r3"],
+                o["starts"]["hard-core"]["r3_sem"],
             )
+            for o in optima
+        ]
         if met:
-            n = list(range(1, len(met["r3"]) + 1))
-            ax.errorbar(
-                n,
-                met["r3"],
-                yerr=met["r3_sem"],
-                marker="o",
-                ms=3,
-                capsize=2,
-                label="metric optimum",
-            )
-        ax.set_xlabel("neighbour rank n")
-        ax.set_ylabel("R^3(n) [m^3]")
-        ax.legend(fontsize=8)
-        ax.set_title(
-            "R^3(n) of the final states (paper: topological increases monotonically)", fontsize=8
+            curves.append(("metric optimum", met["r3"], met["r3_sem"]))
+        common.plot_r3(
+            ax,
+            curves,
+            "R^3(n) of the final states (paper: topological increases monotonically)",
+            title_size=8,
         )
     with common.figure(settings, f"{stem}_structure", 1, 2, figsize=(10, 4), written=written) as (
         _fig,
@@ -264,12 +251,5 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
         rows = [(f"GA seed {o['seed']}", o["starts"]["hard-core"]["structure"]) for o in optima]
         if met and met.get("structure"):
             rows.append(("metric optimum", met["structure"]))
-        for lbl, s in rows:
-            a0.errorbar(s["r"], s["Gamma"], yerr=s["Gamma_sem"], ms=2, marker="o", label=lbl)
-            a1.errorbar(s["r"], s["g"], yerr=s["g_sem"], ms=2, marker="o", label=lbl)
-        a0.set_ylabel("Gamma(r) [m^-3]")
-        a1.set_ylabel("g(r) [m^-3]")
-        for a in (a0, a1):
-            a.set_xlabel("r [m]")
-            a.legend(fontsize=7)
+        common.plot_structure(a0, a1, rows)
     return written
