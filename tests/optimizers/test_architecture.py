@@ -39,9 +39,25 @@ def test_env_option_recipe(tmp_path):
 
 
 def test_reproduce_target_recipe():
-    from optimizers.experiments.reproduce.report import ROWS
+    from optimizers.experiments.reproduce.rows import ROWS
     from optimizers.experiments.reproduce.runner import ALL_TARGETS
 
     for name, module in ALL_TARGETS.items():
-        assert callable(importlib.import_module(module).run), name
-        assert name in ROWS, name
+        target = importlib.import_module(module)
+        assert callable(target.run) and target.NAME == name, name
+        assert isinstance(target.FILE, str), name
+        builder = ROWS[name]  # its report builder, in a module of its own under rows/
+        assert builder.__module__.startswith("optimizers.experiments.reproduce.rows."), name
+        assert builder.__name__ == "rows", name
+    assert len({f.__module__ for f in ROWS.values()}) >= len(ALL_TARGETS) - 1  # survey shares
+
+
+def test_the_layout_has_one_home_per_rule():
+    # The rules of the page's table live where it says, and nowhere else is a copy.
+    from optimizers.evaluation import batch, stats
+    from optimizers.experiments.nu import stats as nu_stats
+    from optimizers.experiments.reproduce import common
+
+    assert common.trial_states is batch.trial_states
+    assert common.rate is stats.wilson_rate and nu_stats.rate is stats.wilson_rate
+    assert common.mean_sem is stats.nan_mean_sem_sd and nu_stats.mean_sem is stats.nan_mean_sem_sd
