@@ -256,21 +256,7 @@ def run_nu(
     """
     rundir = RunDir(out)
     with rundir.lock():
-        first_command = command
-        if rundir.exists():
-            recorded = rundir.read_config()
-            first_command = str(recorded.pop("command", ""))
-            old = NuConfig.from_dict(recorded)
-            if old != config:
-                diff = {
-                    k: (v, getattr(config, k))
-                    for k, v in old.to_dict().items()
-                    if v != getattr(config, k)
-                }
-                raise ValueError(
-                    f"{rundir.path} holds another nu run (recorded vs given: {diff}); "
-                    "use another --out"
-                )
+        first_command = _check_recorded(rundir, config, command)
         if not simulate:
             if not rundir.exists():
                 raise ValueError(f"{rundir.path} holds no nu run to analyse")
@@ -296,36 +282,62 @@ def run_nu(
                 )
             if not rundir.exists():
                 rundir.write_config({**config.to_dict(), "command": command})
-            J = sample_weights(config.samples, K, config.seed, config.support)
-            total = config.samples * config.trials
-            prog = _Progress(total, quiet, f"nu {config.env_id}")
-            load0 = os.getloadavg()
-            cached = CachedObjective(
-                objective,
-                rundir,
-                NAME,
-                progress=prog,
-                chunk_episodes=config.block * config.trials,
-            )
-            prog.start = cached.episodes  # the ETA counts this session's episodes only
-            t0 = time.perf_counter()
-            try:
-                for k in range(config.n_blocks):
-                    lo = k * config.block
-                    seeds = trial_seeds(config.seed, k, config.trials)
-                    cached.evaluate(J[lo : lo + config.block], seeds)
-                    if after_block is not None:
-                        after_block(k)
-            finally:
-                prog.close()
-                # Every session that simulated something, interrupted ones too, is
-                # logged with its wall time and load (the timings quoted in the docs).
-                if cached.evaluated:
-                    _log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
+            _simulate(config, objective, rundir, K, quiet, command, after_block)
         finally:
             if owned:
                 objective.close()
         return _finish(rundir, config, first_command, command, resolutions, bootstrap, plots)
+
+
+def _check_recorded(rundir: RunDir, config: NuConfig, command: str) -> str:
+    """The first session's command; ValueError if `rundir` holds another run's config."""
+    if not rundir.exists():
+        return command
+    recorded = rundir.read_config()
+    first_command = str(recorded.pop("command", ""))
+    old = NuConfig.from_dict(recorded)
+    if old != config:
+        diff = {
+            k: (v, getattr(config, k)) for k, v in old.to_dict().items() if v != getattr(config, k)
+        }
+        raise ValueError(
+            f"{rundir.path} holds another nu run (recorded vs given: {diff}); use another --out"
+        )
+    return first_command
+
+
+def _simulate(
+    config: NuConfig,
+    objective: Any,
+    rundir: RunDir,
+    K: int,
+    quiet: bool,
+    command: str,
+    after_block: Callable[[int], Any] | None,
+) -> None:
+    """Simulate the blocks not yet in history.csv (the recorded ones are replayed)."""
+    J = sample_weights(config.samples, K, config.seed, config.support)
+    total = config.samples * config.trials
+    prog = _Progress(total, quiet, f"nu {config.env_id}")
+    load0 = os.getloadavg()
+    cached = CachedObjective(
+        objective, rundir, NAME, progress=prog, chunk_episodes=config.block * config.trials
+    )
+    prog.start = cached.episodes  # the ETA counts this session's episodes only
+    t0 = time.perf_counter()
+    try:
+        for k in range(config.n_blocks):
+            lo = k * config.block
+            seeds = trial_seeds(config.seed, k, config.trials)
+            cached.evaluate(J[lo : lo + config.block], seeds)
+            if after_block is not None:
+                after_block(k)
+    finally:
+        prog.close()
+        # Every session that simulated something, interrupted ones too, is
+        # logged with its wall time and load (the timings quoted in the docs).
+        if cached.evaluated:
+            _log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
 
 
 def _finish(

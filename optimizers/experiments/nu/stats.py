@@ -371,6 +371,43 @@ def analyse(
     nu_lo, nu_hi = _bands(nu_reps)
     de_lo, de_hi = _bands(de_reps)
 
+    by_trials = _by_trials(s, prefixes, resolutions, n_boot, rng)
+    gf = mean[feas]
+    return Analysis(
+        M=s.M,
+        T=s.T,
+        feasible=rate(feas),
+        grid=grid.tolist(),
+        nu_ge=survival(mean, feas, grid).tolist(),
+        nu_ge_low=nu_lo,
+        nu_ge_high=nu_hi,
+        edges=edges.tolist(),
+        density=density(mean, feas).tolist(),
+        density_low=de_lo,
+        density_high=de_hi,
+        gamma_c=gc,
+        by_trials=by_trials,
+        feasible_gamma={
+            "mean": float(gf.mean()) if gf.size else None,
+            "sd": float(gf.std(ddof=1)) if gf.size > 1 else None,
+            "max": float(gf.max()) if gf.size else None,
+        },
+        bootstrap=int(n_boot),
+        supports=reweighted(s, support, resolutions),
+    )
+
+
+def _by_trials(
+    s: Samples,
+    prefixes: Sequence[int],
+    resolutions: Sequence[float],
+    n_boot: int,
+    rng: np.random.Generator,
+) -> list[dict[str, Any]]:
+    """The trials study: feasible fraction, gamma_c and late failures on the first T' trials.
+
+    Draws from `rng` after the full sample's bootstrap (the order fixes the bands).
+    """
     by_trials = []
     for tp in [p for p in prefixes if p <= s.T]:
         sp = s.prefix(tp)
@@ -395,26 +432,4 @@ def analyse(
                 "late_failure": late,
             }
         )
-    gf = mean[feas]
-    return Analysis(
-        M=s.M,
-        T=s.T,
-        feasible=rate(feas),
-        grid=grid.tolist(),
-        nu_ge=survival(mean, feas, grid).tolist(),
-        nu_ge_low=nu_lo,
-        nu_ge_high=nu_hi,
-        edges=edges.tolist(),
-        density=density(mean, feas).tolist(),
-        density_low=de_lo,
-        density_high=de_hi,
-        gamma_c=gc,
-        by_trials=by_trials,
-        feasible_gamma={
-            "mean": float(gf.mean()) if gf.size else None,
-            "sd": float(gf.std(ddof=1)) if gf.size > 1 else None,
-            "max": float(gf.max()) if gf.size else None,
-        },
-        bootstrap=int(n_boot),
-        supports=reweighted(s, support, resolutions),
-    )
+    return by_trials

@@ -69,7 +69,7 @@ def run_ga(
         fitness and weights, recommendation (raw and scaled), held-out result,
         initial and final population, evaluations, episodes, wall seconds.
     """
-    from optimizers import FlockObjective, heldout_seeds, make_optimizer, optimize
+    from optimizers import FlockObjective, make_optimizer
 
     timer = common.Timer()
     model = "topological" if "Topological" in env_id else "metric"
@@ -82,20 +82,9 @@ def run_ga(
     opt: Any = make_optimizer(
         optimizer, objective.dim, objective.lower, objective.upper, run_seed, **hp
     )
-    initial: dict[str, Any] = {}
-    bar = common.progress_bar(0, desc, settings.progress)
-
-    def callback(batch: Any) -> None:
-        bar.update(sum(r.episodes for r in batch.results))
-        if not initial and optimizer == "ga" and batch.optimizer.generation >= 1:
-            X, f = batch.optimizer.population  # U right after the initialisation
-            initial["x"] = X.tolist()
-            initial["fitness"] = f.tolist()
-
-    try:
-        res = optimize(opt, objective, budget, run_seed, callbacks=[callback], heldout_trials=0)
-    finally:
-        bar.close()
+    res, initial = _search(
+        opt, objective, budget, run_seed, desc, settings.progress, optimizer == "ga"
+    )
     out: dict[str, Any] = {
         "optimizer": optimizer,
         "env_id": env_id,
@@ -116,16 +105,55 @@ def run_ga(
     out["init_feasible"] = sum(e.result.feasible for e in init_evals)
     if res.best_seen_x is None:
         out.update(best_search_gamma=None, best_search_J=None, x=None, J=None, heldout=None)
-        out["wall_seconds"] = timer.seconds
-        objective.close()
-        return out
-    if hasattr(opt, "population"):
-        X, f = opt.population
-        out["final_population"] = {"x": X.tolist(), "fitness": f.tolist()}
-    out["best_search_gamma"] = res.best_seen_gamma
-    out["best_search_J"] = common.scaled(res.best_seen_x)
-    out["x"] = np.asarray(res.x).tolist()
-    out["J"] = common.scaled(res.x)
+    else:
+        if hasattr(opt, "population"):
+            X, f = opt.population
+            out["final_population"] = {"x": X.tolist(), "fitness": f.tolist()}
+        out["best_search_gamma"] = res.best_seen_gamma
+        out["best_search_J"] = common.scaled(res.best_seen_x)
+        out["x"] = np.asarray(res.x).tolist()
+        out["J"] = common.scaled(res.x)
+        out["heldout"] = _heldout(objective, res, run_seed, settings, border)
+    objective.close()
+    out["wall_seconds"] = timer.seconds
+    return out
+
+
+def _search(
+    opt: Any,
+    objective: Any,
+    budget: int | None,
+    run_seed: int,
+    desc: str,
+    progress: bool,
+    is_ga: bool,
+) -> tuple[Any, dict[str, Any]]:
+    """The search (no held-out trials), and the GA's population right after initialisation."""
+    from optimizers import optimize
+
+    initial: dict[str, Any] = {}
+    bar = common.progress_bar(0, desc, progress)
+
+    def callback(batch: Any) -> None:
+        bar.update(sum(r.episodes for r in batch.results))
+        if not initial and is_ga and batch.optimizer.generation >= 1:
+            X, f = batch.optimizer.population  # U right after the initialisation
+            initial["x"] = X.tolist()
+            initial["fitness"] = f.tolist()
+
+    try:
+        res = optimize(opt, objective, budget, run_seed, callbacks=[callback], heldout_trials=0)
+    finally:
+        bar.close()
+    return res, initial
+
+
+def _heldout(
+    objective: Any, res: Any, run_seed: int, settings: common.Settings, border: str
+) -> dict[str, Any]:
+    """The recommendation on `settings.side` held-out trials, under every border."""
+    from optimizers import heldout_seeds
+
     seen = {s for e in res.history for s in e.result.seeds}
     hs = heldout_seeds(run_seed, settings.side, exclude=seen)
     borders = tuple(dict.fromkeys([border, *settings.borders]))
@@ -135,7 +163,7 @@ def run_ga(
         m, e, sd = common.mean_sem(bg.gamma[:, 0])
         by_border[b] = {"gamma": float(m), "gamma_sem": float(e), "gamma_sd_trials": float(sd)}
     fc = common.rate(tr.collided)
-    out["heldout"] = {
+    return {
         **by_border[border],
         "border": border,
         "borders": by_border,
@@ -146,9 +174,6 @@ def run_ga(
         "trials": tr.m,
         "seed_stream": f"optimizers.heldout.heldout_seeds({run_seed}, {settings.side})",
     }
-    objective.close()
-    out["wall_seconds"] = timer.seconds
-    return out
 
 
 def run(settings: common.Settings) -> dict[str, Any]:

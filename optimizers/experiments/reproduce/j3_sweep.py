@@ -81,6 +81,20 @@ def run(settings: common.Settings) -> dict[str, Any]:
         "fc_monotone_nonincreasing": bool(np.all(np.diff(f) <= 0)),
         "paper": {"gamma_peak": 0.70, "gamma_peak_j3": 1.2, "fc_first_zero_j3": 1.4},
     }
+    figures = _plot(settings, stem, per, f, fc_se)
+    payload["figures"] = figures
+    common.write_json(settings, stem, payload, timer.seconds)
+    return payload
+
+
+def _plot(
+    settings: common.Settings,
+    stem: str,
+    per: dict[str, dict[str, Any]],
+    f: np.ndarray,
+    fc_se: list[float],
+) -> list[str]:
+    """gamma(1) per border and FC against J3, one figure."""
     figures: list[str] = []
     with common.figure(settings, stem, figsize=(6.5, 4.2), written=figures) as (_fig, ax):
         for b, d in per.items():
@@ -111,6 +125,4 @@ def run(settings: common.Settings) -> dict[str, Any]:
             "paper: FC -> 0 near 1.4",
             fontsize=8,
         )
-    payload["figures"] = figures
-    common.write_json(settings, stem, payload, timer.seconds)
-    return payload
+    return figures

@@ -29,6 +29,7 @@ the end of the observation. Recorded per trial:
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -102,6 +103,48 @@ def _classify(xi: Array, xj: Array, vi: Array, vj: Array) -> str:
     return "overtaking" if along > np.cos(np.radians(45.0)) else "side-by-side"
 
 
+@dataclass
+class _Watch:
+    """What `diagnose` collects at each first contact and each breaking-up."""
+
+    geometry: list[str] = field(default_factory=list)
+    sep_inactive: int = 0
+    sep_cos: list[float] = field(default_factory=list)
+    pair_r0: list[tuple[float, float]] = field(default_factory=list)
+    breakup_r0: list[float] = field(default_factory=list)
+
+    def contacts(
+        self,
+        new: npt.NDArray[np.int64],
+        X: Array,
+        V: Array,
+        before: tuple[Array, Array],
+        r0: Array,
+        params: TopologicalParams,
+    ) -> None:
+        """Trials `new` touched this frame: the closest pair's geometry, r0s, separation."""
+        Xb, Vb = before
+        u = separation_directions(Xb[new], Vb[new], r0[new], params)
+        for k, b in enumerate(new):
+            d = measures.pairwise_distances(X[b])
+            np.fill_diagonal(d, np.inf)
+            i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+            self.geometry.append(_classify(X[b, i], X[b, j], V[b, i], V[b, j]))
+            self.pair_r0.append((abs(float(r0[b, i])), abs(float(r0[b, j]))))
+            for a, p in ((i, j), (j, i)):
+                if not np.any(u[k, a]):
+                    self.sep_inactive += 1
+                else:
+                    to_partner = measures.unit(Xb[b, p] - Xb[b, a])
+                    self.sep_cos.append(float(u[k, a] @ to_partner))
+
+    def breakups(self, gone: npt.NDArray[np.int64], X: Array, r0: Array) -> None:
+        """Trials `gone` broke up this frame: |r0| of the agent farthest from the centre."""
+        for b in gone:
+            far = int(np.argmax(np.linalg.norm(X[b] - X[b].mean(axis=0), axis=1)))
+            self.breakup_r0.append(abs(float(r0[b, far])))
+
+
 def diagnose(
     params: TopologicalParams, Js: Array, seeds: list[int], settings: common.Settings, desc: str
 ) -> dict[str, Any]:
@@ -123,11 +166,7 @@ def diagnose(
     history: list[tuple[Array, Array]] = [(X, V)]  # the last LOOKBACK + 1 states
     contact = np.full(M, -1)
     broke = np.full(M, -1)
-    geometry: list[str] = []
-    sep_inactive = 0
-    sep_cos: list[float] = []
-    pair_r0: list[tuple[float, float]] = []
-    breakup_r0: list[float] = []
+    w = _Watch()
     spread = np.empty((F + 1, M))
     s = np.linalg.norm(V, axis=2)
     spread[0] = s.std(axis=1) / s.mean(axis=1)
@@ -144,33 +183,24 @@ def diagnose(
             new = np.flatnonzero((contact < 0) & (run.min_nn[:, 0] < params.body_length))
             if new.size:
                 contact[new] = f
-                Xb, Vb = history[0]  # LOOKBACK frames before (or the start)
-                u = separation_directions(Xb[new], Vb[new], r0[new], params)
-                for k, b in enumerate(new):
-                    d = measures.pairwise_distances(X[b])
-                    np.fill_diagonal(d, np.inf)
-                    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-                    geometry.append(_classify(X[b, i], X[b, j], V[b, i], V[b, j]))
-                    pair_r0.append((abs(float(r0[b, i])), abs(float(r0[b, j]))))
-                    for a, p in ((i, j), (j, i)):
-                        if not np.any(u[k, a]):
-                            sep_inactive += 1
-                        else:
-                            to_partner = measures.unit(Xb[b, p] - Xb[b, a])
-                            sep_cos.append(float(u[k, a] @ to_partner))
+                w.contacts(new, X, V, history[0], r0, params)  # LOOKBACK frames before
             gone = np.flatnonzero((broke < 0) & (run.radius[:, 0] > params.break_radius))
-            for b in gone:
-                broke[b] = f
-                far = int(np.argmax(np.linalg.norm(X[b] - X[b].mean(axis=0), axis=1)))
-                breakup_r0.append(abs(float(r0[b, far])))
+            broke[gone] = f
+            w.breakups(gone, X, r0)
             bar.update(1)
     finally:
         bar.close()
+    geometry, sep_inactive, pair_r0, breakup_r0 = (
+        w.geometry,
+        w.sep_inactive,
+        w.pair_r0,
+        w.breakup_r0,
+    )
     counts = {g: geometry.count(g) for g in GEOMETRIES}
     n_contact = len(geometry)
     p_small = float(np.mean(np.abs(r0) < SMALL_R0))
     small_pairs = sum(min(a, b) < SMALL_R0 for a, b in pair_r0)
-    cos = np.asarray(sep_cos)
+    cos = np.asarray(w.sep_cos)
     frames = contact[contact > 0]
     times = np.arange(F + 1) / params.frame_rate
     spread_mean = spread.mean(axis=1)

@@ -119,6 +119,20 @@ def run(settings: common.Settings) -> dict[str, Any]:
         "anti_anisotropy_ranks": list(range(7, 15)),
         "r3_flat_up_to": [8, 10],
     }
+    figures = _plot(settings, stem, payload, cases, nm)
+    payload["figures"] = figures
+    common.write_json(settings, stem, payload, timer.seconds)
+    return payload
+
+
+def _plot(
+    settings: common.Settings,
+    stem: str,
+    payload: dict[str, Any],
+    cases: dict[str, tuple[list[float], common.Trials]],
+    nm: int,
+) -> list[str]:
+    """gamma(n), R^3(n) and the angular map of the optimal metric flock(s)."""
     figures: list[str] = []
     n = list(range(1, nm + 1))
     with common.figure(settings, f"{stem}_gamma_n", figsize=(6.5, 4.2), written=figures) as (
@@ -171,6 +185,4 @@ def run(settings: common.Settings) -> dict[str, Any]:
             f"optimal metric flock J={Jc}: nearest-neighbour "
             f"directions ({tr.m} trials, final states)",
         )
-    payload["figures"] = figures
-    common.write_json(settings, stem, payload, timer.seconds)
-    return payload
+    return figures

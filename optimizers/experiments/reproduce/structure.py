@@ -80,35 +80,48 @@ def run(settings: common.Settings) -> dict[str, Any]:
         tr = common.observe(
             params, J, seeds, settings, n_max=1, borders=("none",), desc=f"structure {key}"
         )
-        G = measures.gamma_r(tr.X, RADII)  # (M, R), m^-3
-        g = measures.g_r(tr.X, RADII)
-        Gm, Ge, _ = common.mean_sem(G, axis=0)
-        gm, ge, _ = common.mean_sem(g, axis=0)
-        # Aspect ratios I1 : I2 : I3 of the final states (Ballerini et al. 2008);
-        # a flat flock (shortest axis 0) has no finite ratio and is left out.
-        axes = measures.principal_semi_axes(tr.X)  # (M, 3), m, ascending
-        solid = axes[:, 0] > 0.0
-        am, ae, _ = common.mean_sem(axes[solid] / axes[solid, :1], axis=0)
-        payload[key] = {
-            "J": J,
-            "what": what,
-            "R0": params.R0,
-            "density": params.density,
-            "Gamma": Gm.tolist(),
-            "Gamma_sem": Ge.tolist(),
-            "g": gm.tolist(),
-            "g_sem": ge.tolist(),
-            "Gamma_unit": "m^-3",
-            "semi_axes": common.mean_sem(axes, axis=0)[0].tolist(),
-            "aspect": am.tolist(),
-            "aspect_sem": ae.tolist(),
-            "fc": float(tr.collided.mean()),
-            "breakup_rate": float(tr.broke_up.mean()),
-            # Smallest r where Gamma reaches half its maximum: where the density "rises".
-            "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
-        }
+        payload[key] = _summary(tr, params, J, what)
     payload["starlings_aspect"] = list(common.STARLING["aspect"])
     payload["note"] = "" if topo is not None else "no topological JSON in --out: metric only"
+    figures = _plot(settings, payload)
+    payload["figures"] = figures
+    common.write_json(settings, settings.stem(FILE), payload, timer.seconds)
+    return payload
+
+
+def _summary(tr: common.Trials, params: Any, J: list[float], what: str) -> dict[str, Any]:
+    """Gamma(r), g(r), the semi-axes and aspect ratios of the trials' final states."""
+    G = measures.gamma_r(tr.X, RADII)  # (M, R), m^-3
+    g = measures.g_r(tr.X, RADII)
+    Gm, Ge, _ = common.mean_sem(G, axis=0)
+    gm, ge, _ = common.mean_sem(g, axis=0)
+    # Aspect ratios I1 : I2 : I3 of the final states (Ballerini et al. 2008);
+    # a flat flock (shortest axis 0) has no finite ratio and is left out.
+    axes = measures.principal_semi_axes(tr.X)  # (M, 3), m, ascending
+    solid = axes[:, 0] > 0.0
+    am, ae, _ = common.mean_sem(axes[solid] / axes[solid, :1], axis=0)
+    return {
+        "J": J,
+        "what": what,
+        "R0": params.R0,
+        "density": params.density,
+        "Gamma": Gm.tolist(),
+        "Gamma_sem": Ge.tolist(),
+        "g": gm.tolist(),
+        "g_sem": ge.tolist(),
+        "Gamma_unit": "m^-3",
+        "semi_axes": common.mean_sem(axes, axis=0)[0].tolist(),
+        "aspect": am.tolist(),
+        "aspect_sem": ae.tolist(),
+        "fc": float(tr.collided.mean()),
+        "breakup_rate": float(tr.broke_up.mean()),
+        # Smallest r where Gamma reaches half its maximum: where the density "rises".
+        "r_half_Gamma_max": float(RADII[int(np.argmax(Gm >= 0.5 * np.nanmax(Gm)))]),
+    }
+
+
+def _plot(settings: common.Settings, payload: dict[str, Any]) -> list[str]:
+    """Gamma(r) over g(r), one column per model."""
     figures: list[str] = []
     keys = [k for k in ("metric", "topological") if payload.get(k)]
     with common.figure(
@@ -131,6 +144,4 @@ def run(settings: common.Settings) -> dict[str, Any]:
                 ax.set_title(f"{key}: {s['what']}", fontsize=8)
                 ax.legend(fontsize=7)
         fig.tight_layout()
-    payload["figures"] = figures
-    common.write_json(settings, settings.stem(FILE), payload, timer.seconds)
-    return payload
+    return figures

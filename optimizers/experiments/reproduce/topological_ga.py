@@ -68,19 +68,14 @@ def _structure(tr: common.Trials) -> dict[str, Any]:
     }
 
 
-def run(settings: common.Settings) -> dict[str, Any]:
-    """GA runs, baselines at equal budget, the optimum on settings.trials trials.
-
-    Args:
-        settings: The run's settings.
+def _searches(
+    settings: common.Settings, ov: dict[str, Any]
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[tuple[int, Any]]]:
+    """The GA runs (or those of `settings.ga_from`) and the baselines at each GA's budget.
 
     Returns:
-        {"reading", "runs", "baselines", "best", "metric_optimum", "figures", ...}.
+        (GA runs made here, baseline runs, (seed, earlier GA run or None) per GA seed).
     """
-    timer = common.Timer()
-    stem = settings.stem(FILE)
-    ov = {} if settings.model_kwargs("topological") else dict(DEFAULT_READING)
-    params = common.model_params("topological", settings, **ov)
     runs, baselines = [], []
     if settings.ga_from is not None:
         # The GA runs of an earlier file: only the baselines run, at their budgets.
@@ -109,6 +104,23 @@ def run(settings: common.Settings) -> dict[str, Any]:
             if b["J"] is not None:
                 b["weight_order"] = weight_order(b["J"])
             baselines.append(b)
+    return runs, baselines, todo
+
+
+def run(settings: common.Settings) -> dict[str, Any]:
+    """GA runs, baselines at equal budget, the optimum on settings.trials trials.
+
+    Args:
+        settings: The run's settings.
+
+    Returns:
+        {"reading", "runs", "baselines", "best", "metric_optimum", "figures", ...}.
+    """
+    timer = common.Timer()
+    stem = settings.stem(FILE)
+    ov = {} if settings.model_kwargs("topological") else dict(DEFAULT_READING)
+    params = common.model_params("topological", settings, **ov)
+    runs, baselines, todo = _searches(settings, ov)
     ok = [i for i, r in enumerate(runs) if r["heldout"] is not None]
     payload: dict[str, Any] = {
         "reading": {**settings.model_kwargs("topological"), **ov},

@@ -162,6 +162,43 @@ def run(settings: common.Settings) -> dict[str, Any]:
 def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list[str]:
     written: list[str] = []
     optima, met = payload["optima"], payload["metric_optimum"]
+    _plot_gamma(settings, stem, optima, met, written)
+    with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_fig, ax):
+        curves = [
+            (
+                f"GA seed {o['seed']}",
+                o["starts"]["hard-core"]["r3"],
+                o["starts"]["hard-core"]["r3_sem"],
+            )
+            for o in optima
+        ]
+        if met:
+            curves.append(("metric optimum", met["r3"], met["r3_sem"]))
+        common.plot_r3(
+            ax,
+            curves,
+            "R^3(n) of the final states (paper: topological increases monotonically)",
+            title_size=8,
+        )
+    with common.figure(settings, f"{stem}_structure", 1, 2, figsize=(10, 4), written=written) as (
+        _fig,
+        (a0, a1),
+    ):
+        rows = [(f"GA seed {o['seed']}", o["starts"]["hard-core"]["structure"]) for o in optima]
+        if met and met.get("structure"):
+            rows.append(("metric optimum", met["structure"]))
+        common.plot_structure(a0, a1, rows)
+    return written
+
+
+def _plot_gamma(
+    settings: common.Settings,
+    stem: str,
+    optima: list[dict[str, Any]],
+    met: dict[str, Any] | None,
+    written: list[str],
+) -> None:
+    """gamma(n) of the optima under two borders; FC under the four readings, both starts."""
     first = settings.borders[0]
     with common.figure(settings, f"{stem}_gamma_n", 1, 2, figsize=(13, 4.5), written=written) as (
         _fig,
@@ -227,29 +264,3 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
         a1.set_ylabel(f"gamma(n), border {first}")
         a1.legend(fontsize=6)
         a1.set_title("gamma(n): hard-core (solid) against uniform (dashed) start", fontsize=9)
-    with common.figure(settings, f"{stem}_r3", figsize=(6, 4), written=written) as (_fig, ax):
-        curves = [
-            (
-                f"GA seed {o['seed']}",
-                o["starts"]["hard-core"]["r3"],
-                o["starts"]["hard-core"]["r3_sem"],
-            )
-            for o in optima
-        ]
-        if met:
-            curves.append(("metric optimum", met["r3"], met["r3_sem"]))
-        common.plot_r3(
-            ax,
-            curves,
-            "R^3(n) of the final states (paper: topological increases monotonically)",
-            title_size=8,
-        )
-    with common.figure(settings, f"{stem}_structure", 1, 2, figsize=(10, 4), written=written) as (
-        _fig,
-        (a0, a1),
-    ):
-        rows = [(f"GA seed {o['seed']}", o["starts"]["hard-core"]["structure"]) for o in optima]
-        if met and met.get("structure"):
-            rows.append(("metric optimum", met["structure"]))
-        common.plot_structure(a0, a1, rows)
-    return written
