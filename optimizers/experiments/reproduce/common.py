@@ -7,7 +7,8 @@ JSON and figure files) and `run(settings) -> dict`, which simulates, writes
 Each name is defined once, in the module that owns it:
 
     settings   Settings, model_params, params_dict, the paper's constants
-    trials     experiment_seeds (common.seeds' tagged streams), observe, Trials
+    observe    experiment_seeds (common.seeds' tagged streams), observe (batched trials)
+    trials     Trials, BorderGamma, gamma_summary (their statistics)
     output     write_json (with the "meta" block), dumps, scaled, Timer
     figures    figure (a PNG per figure, no pyplot), mollweide, plot_gamma_n, plot_r3, ...
     optimizers.evaluation.batch   trial_states (one flock per seed, as reset(seed))
@@ -29,6 +30,12 @@ from optimizers.experiments.reproduce.figures import (
     plot_r3,
     plot_structure,
 )
+from optimizers.experiments.reproduce.observe import (
+    experiment_seeds,
+    observe,
+    observe_batch,
+    progress_bar,
+)
 from optimizers.experiments.reproduce.output import (
     START_COMMIT,
     Timer,
@@ -49,11 +56,7 @@ from optimizers.experiments.reproduce.trials import (
     BorderGamma,
     Trials,
     border_gamma,
-    experiment_seeds,
     gamma_summary,
-    observe,
-    observe_batch,
-    progress_bar,
 )
 
 __all__ = [

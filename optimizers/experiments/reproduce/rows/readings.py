@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from optimizers.experiments.reproduce.rows.agreement import PAPER_TRIALS, gamma_agrees, rate_agrees
 from optimizers.experiments.reproduce.rows.cells import files, load, pct, rank_list
 from optimizers.experiments.reproduce.settings import STEM_SEP
 
@@ -18,10 +19,6 @@ __all__ = [
     "readings_markdown",
     "readings_rows",
 ]
-
-
-#: Trials behind the paper's numbers (its "1000 trials"), for the paper's own sampling error.
-PAPER_TRIALS = 1000
 
 
 #: The readings compared side by side: (column label, file-stem suffix).
@@ -49,27 +46,6 @@ def _ga_runs(out: Path, suffix: str) -> list[dict[str, Any]]:
         for r in json.loads(p.read_text())["runs"]:
             seen.setdefault(int(r["seed"]), r)
     return [seen[k] for k in sorted(seen)]
-
-
-def gamma_agrees(ours: float, sem: float, sd: float, paper: float) -> bool:
-    """Does a mean gamma agree with the paper's within both sampling errors (95%)?
-
-    The paper's error is estimated from our trial SD at its PAPER_TRIALS trials:
-    |ours - paper| <= 1.96 sqrt(sem^2 + sd^2 / PAPER_TRIALS).
-    """
-    return abs(ours - paper) <= 1.96 * (sem**2 + sd**2 / PAPER_TRIALS) ** 0.5
-
-
-def rate_agrees(p: float, m: int, paper: float) -> bool:
-    """Does a rate from m trials agree with the paper's (from PAPER_TRIALS) at 95%?
-
-    Two-sample normal test with both binomial variances; two rates of exactly 0 (or
-    1) agree.
-    """
-    var = p * (1 - p) / m + paper * (1 - paper) / PAPER_TRIALS
-    if var == 0.0:
-        return p == paper
-    return abs(p - paper) <= 1.96 * var**0.5
 
 
 class _Verdicts:
