@@ -37,7 +37,7 @@ existing run directory without --resume, ...) print one line
 Subcommands are pluggable: `SUBCOMMANDS` lists "module:function" strings; each
 function takes the argparse subparsers object, adds one subparser and sets
 its `func` default to a callable(args) -> exit code. A later module (e.g.
-`optimizers.reproduce:add_parser`) is added by appending it to the list.
+`optimizers.experiments.reproduce:add_parser`) is added by appending it to the list.
 """
 
 from __future__ import annotations
@@ -60,9 +60,9 @@ SUBCOMMANDS: list[str] = [
     "optimizers.cli.optimize:add_parser",
     "optimizers.cli.evaluate:add_parser",
     "optimizers.cli.compare:add_parser",
-    "optimizers.reproduce:add_parser",
+    "optimizers.experiments.reproduce:add_parser",
     "optimizers.cli.view:add_parser",
-    "optimizers.nu:add_parser",
+    "optimizers.experiments.nu:add_parser",
 ]
 
 #: The built-in optimisers, for --help (`optimizers.common.registry.available()` is the full list).
