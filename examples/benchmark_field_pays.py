@@ -102,10 +102,7 @@ def paired(g: np.ndarray, ref: np.ndarray, clean: np.ndarray) -> dict[str, float
 
 def plot_maps(x: np.ndarray, path: Path) -> None:
     """J_k(theta, phi) of a field on a (theta, phi) grid, and the share J_k / sum J."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     th = np.linspace(0, np.pi, 91)
     ph = np.linspace(-np.pi, np.pi, 181)
@@ -115,7 +112,8 @@ def plot_maps(x: np.ndarray, path: Path) -> None:
     J = squash(real_harmonics(d) @ x.reshape(N_COEFFS, -1))  # (91, 181, 3)
     share = J / J.sum(axis=-1, keepdims=True)
     names = ("cohesion J1", "alignment J2", "separation J3")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    fig = Figure(figsize=(15, 3.8))  # saved only: no pyplot, no backend
+    axes = fig.subplots(1, 3)
     for k, ax in enumerate(axes):
         im = ax.imshow(share[..., k], origin="lower", aspect="auto",
                        extent=(-180, 180, 0, 180), cmap="viridis")  # fmt: skip
@@ -125,7 +123,6 @@ def plot_maps(x: np.ndarray, path: Path) -> None:
         fig.colorbar(im, ax=ax)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,14 +16,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only
-
-import matplotlib.pyplot as plt
 import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from optimizers.experiments.nu.stats import Analysis, Samples
 
@@ -42,6 +38,14 @@ OUTCOMES: tuple[tuple[str, str], ...] = (
 RATIO_LIM = (1e-2, 1e2)
 
 __all__ = ["PAPER_OPTIMA", "draw_all", "outcome"]
+
+
+def _subplots(
+    *args: int, figsize: tuple[float, float], layout: str | None = None, **kwargs: Any
+) -> tuple[Figure, Any]:
+    """A figure and its axes outside pyplot (no backend chosen, no global state)."""
+    fig = Figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(*args, **kwargs)
 
 
 def outcome(s: Samples) -> npt.NDArray[np.int64]:
@@ -66,7 +70,7 @@ def _resolution_key(a: Analysis) -> str | None:
 
 
 def _survival(path: Path, config: Any, a: Analysis) -> None:
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = _subplots(figsize=(6, 4))
     g = np.asarray(a.grid)
     ax.fill_between(g, a.nu_ge_low, a.nu_ge_high, step=None, alpha=0.3, label="95% bootstrap")
     ax.plot(g, a.nu_ge, "k-", lw=1.2, label="nu(>= gamma)")
@@ -89,11 +93,10 @@ def _survival(path: Path, config: Any, a: Analysis) -> None:
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _density(path: Path, config: Any, a: Analysis) -> None:
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = _subplots(figsize=(6, 4))
     e = np.asarray(a.edges)
     mid = 0.5 * (e[1:] + e[:-1])
     ax.fill_between(
@@ -108,7 +111,6 @@ def _density(path: Path, config: Any, a: Analysis) -> None:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _trials(path: Path, config: Any, a: Analysis) -> None:
@@ -116,7 +118,7 @@ def _trials(path: Path, config: Any, a: Analysis) -> None:
     if not rows:
         return
     T = [r["trials"] for r in rows]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
+    fig, (ax1, ax2) = _subplots(1, 2, figsize=(9, 3.6))
     p = [r["feasible"]["p"] for r in rows]
     lo = [r["feasible"]["p"] - r["feasible"]["ci_low"] for r in rows]
     hi = [r["feasible"]["ci_high"] - r["feasible"]["p"] for r in rows]
@@ -144,7 +146,6 @@ def _trials(path: Path, config: Any, a: Analysis) -> None:
     fig.suptitle(_title(config, a.M) + " (prefixes of the same trials)", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _mark_optima(ax: Axes) -> None:
@@ -199,7 +200,7 @@ def _phase_panels(
 def _phase(path: Path, config: Any, s: Samples) -> None:
     K = s.J.shape[1]
     if K == 3:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+        fig, axes = _subplots(1, 2, figsize=(11, 5), layout="constrained")
         sc = _phase_panels((axes[0], axes[1]), s, np.ones(s.M, dtype=bool), mark=True)
         axes[0].legend(fontsize=7, loc="lower right", markerscale=1.5)
         axes[0].set_title("outcome over the T trials", fontsize=9)
@@ -209,7 +210,7 @@ def _phase(path: Path, config: Any, s: Samples) -> None:
         # Topological: slices by tertiles of J4/J3 (global cohesion / separation).
         r4 = s.J[:, 3] / s.J[:, 2]
         cuts = np.quantile(r4, [0.0, 1 / 3, 2 / 3, 1.0])
-        fig, axes = plt.subplots(2, 3, figsize=(15, 9), squeeze=False, layout="constrained")
+        fig, axes = _subplots(2, 3, figsize=(15, 9), squeeze=False, layout="constrained")
         sc = None
         for c in range(3):
             hi_ok = r4 <= cuts[c + 1] if c == 2 else r4 < cuts[c + 1]
@@ -222,7 +223,6 @@ def _phase(path: Path, config: Any, s: Samples) -> None:
         fig.colorbar(sc, ax=list(axes[1]), label="gamma(1)")
     fig.suptitle(_title(config, s.M), fontsize=9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
 
 
 def draw_all(out: Path, config: Any, s: Samples, a: Analysis) -> list[Path]:
