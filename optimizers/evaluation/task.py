@@ -96,6 +96,21 @@ class BatchOutcome:
     V: npt.NDArray[np.float64] | None = None
 
     @staticmethod
+    def from_observation(obs: Any, keep_state: bool) -> BatchOutcome:
+        """The outcome of a `flock_env.observation.Observation` of B flocks (states if kept)."""
+        return BatchOutcome(
+            gamma=np.asarray(obs.gamma, dtype=np.float64),
+            collided=np.asarray(obs.collided, dtype=bool),
+            broke_up=np.asarray(obs.broke_up, dtype=bool),
+            collision_frame=np.asarray(obs.collision_frame, dtype=np.int64),
+            breakup_frame=np.asarray(obs.breakup_frame, dtype=np.int64),
+            min_nn=np.asarray(obs.min_nn, dtype=np.float64),
+            dropped=np.asarray(obs.dropped, dtype=np.int64),
+            X=np.asarray(obs.X) if keep_state else None,
+            V=np.asarray(obs.V) if keep_state else None,
+        )
+
+    @staticmethod
     def concatenate(parts: list[BatchOutcome]) -> BatchOutcome:
         """Join outcomes of consecutive chunks along the flock axis.
 
@@ -136,14 +151,4 @@ def simulate_batch(task: BatchTask) -> BatchOutcome:
         border=task.border,
         state=task.state,
     )
-    return BatchOutcome(
-        gamma=np.asarray(obs.gamma, dtype=np.float64),
-        collided=np.asarray(obs.collided, dtype=bool),
-        broke_up=np.asarray(obs.broke_up, dtype=bool),
-        collision_frame=np.asarray(obs.collision_frame, dtype=np.int64),
-        breakup_frame=np.asarray(obs.breakup_frame, dtype=np.int64),
-        min_nn=np.asarray(obs.min_nn, dtype=np.float64),
-        dropped=np.asarray(obs.dropped, dtype=np.int64),
-        X=np.asarray(obs.X) if task.keep_state else None,
-        V=np.asarray(obs.V) if task.keep_state else None,
-    )
+    return BatchOutcome.from_observation(obs, task.keep_state)
