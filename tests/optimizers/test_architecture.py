@@ -55,9 +55,10 @@ def test_reproduce_target_recipe():
 def test_the_layout_has_one_home_per_rule():
     # The rules of the page's table live where it says, and nowhere else is a copy.
     from optimizers.evaluation import batch, stats
+    from optimizers.experiments.nu import samples as nu_samples
     from optimizers.experiments.nu import stats as nu_stats
     from optimizers.experiments.reproduce import common
 
     assert common.trial_states is batch.trial_states
     assert common.rate is stats.wilson_rate and nu_stats.rate is stats.wilson_rate
-    assert common.mean_sem is stats.nan_mean_sem_sd and nu_stats.mean_sem is stats.nan_mean_sem_sd
+    assert common.mean_sem is stats.nan_mean_sem_sd and nu_samples.mean_sem is stats.nan_mean_sem_sd

@@ -1,7 +1,9 @@
 """Beyond the paper: the fraction of solution space nu(gamma) and the phase diagram of J.
 
     sampler  quasi-random J on the cube, simplex or sphere; how their densities relate
-    stats    feasible fraction (Wilson), nu(>= gamma), density, gamma_c, bootstraps
+    samples  the per-trial outcomes (Samples), nu(>= gamma) and gamma_c
+    bootstrap  bootstraps over seed blocks and trials, reweighting to other supports
+    stats    the Analysis: feasible fraction (Wilson), nu, density, gamma_c, trials study
     run      a resumable run directory of J x trials in seed blocks (`run_nu`)
     plots    nu curves, the trials study, the phase diagram on (J1/J3, J2/J3)
     cli      the `flock-opt nu` subcommand (plugged into optimizers.cli.SUBCOMMANDS)

@@ -31,7 +31,6 @@ Uncertainties:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -39,8 +38,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from optimizers.evaluation.stats import nan_mean_sem_sd as mean_sem
 from optimizers.evaluation.stats import wilson_rate as rate
+from optimizers.experiments.nu.bootstrap import bands, gamma_c_block, reweighted
+from optimizers.experiments.nu.samples import Samples, gamma_c, survival
 
 Array = npt.NDArray[np.float64]
 
@@ -52,192 +52,13 @@ RESOLUTIONS: tuple[float, ...] = (0.01, 0.001)
 __all__ = [
     "RESOLUTIONS",
     "TRIAL_PREFIXES",
+    "Analysis",
     "Samples",
     "analyse",
     "gamma_c",
     "reweighted",
     "survival",
 ]
-
-
-@dataclass(frozen=True)
-class Samples:
-    """The per-trial outcomes of M weight vectors.
-
-    Attributes:
-        J: (M, K) weights as run.
-        block: (M,) int, the seed block of each J (J of one block share trial seeds).
-        gammas: (M, T) per-trial gamma(1) (all-dropped trials already 1/3).
-        collided: (M, T) bool.
-        broke_up: (M, T) bool.
-    """
-
-    J: Array
-    block: npt.NDArray[np.int64]
-    gammas: Array
-    collided: npt.NDArray[np.bool_]
-    broke_up: npt.NDArray[np.bool_]
-
-    @property
-    def M(self) -> int:
-        """Number of weight vectors."""
-        return int(self.J.shape[0])
-
-    @property
-    def T(self) -> int:
-        """Trials per weight vector."""
-        return int(self.gammas.shape[1])
-
-    def prefix(self, trials: int) -> Samples:
-        """The same J with only their first `trials` trials."""
-        if not 1 <= trials <= self.T:
-            raise ValueError(f"trials must be in [1, {self.T}], got {trials}")
-        return Samples(
-            self.J,
-            self.block,
-            self.gammas[:, :trials],
-            self.collided[:, :trials],
-            self.broke_up[:, :trials],
-        )
-
-    @property
-    def feasible(self) -> npt.NDArray[np.bool_]:
-        """(M,) no trial collided or broke up."""
-        return ~(self.collided.any(axis=1) | self.broke_up.any(axis=1))
-
-    def gamma_stats(self) -> tuple[Array, Array]:
-        """Mean and SEM of gamma(1) over each J's trials, (M,) each (SEM NaN for T = 1)."""
-        mean, sem, _ = mean_sem(self.gammas, axis=1)
-        return mean, sem
-
-    def per_j(self) -> dict[str, Any]:
-        """Per-J columns: feasible, gamma mean and SEM, FC and breaking-up rate."""
-        mean, sem = self.gamma_stats()
-        return {
-            "feasible": self.feasible,
-            "gamma": mean,
-            "gamma_sem": sem,
-            "fc": self.collided.mean(axis=1),
-            "breakup_rate": self.broke_up.mean(axis=1),
-        }
-
-
-def survival(gamma: Array, feasible: npt.NDArray[np.bool_], grid: Array) -> Array:
-    """nu(>= g) on a grid: the share of all M vectors that are feasible with gamma_J >= g.
-
-    Args:
-        gamma: (M,) gamma_J.
-        feasible: (M,) bool.
-        grid: (G,) values g.
-
-    Returns:
-        (G,) nu(>= g).
-    """
-    g = np.sort(gamma[feasible])
-    above = g.size - np.searchsorted(g, grid, side="left")
-    return above / max(1, gamma.size)
-
-
-def gamma_c(gamma: Array, feasible: npt.NDArray[np.bool_], resolution: float) -> float | None:
-    """The largest g with nu(>= g) > resolution (module docstring); None if none.
-
-    Args:
-        gamma: (M,) gamma_J.
-        feasible: (M,) bool.
-        resolution: r in (0, 1).
-
-    Returns:
-        The (floor(r M) + 1)-th largest feasible gamma_J, or None.
-    """
-    k = math.floor(resolution * gamma.size) + 1
-    g = gamma[feasible]
-    if g.size < k:
-        return None
-    return float(np.partition(g, g.size - k)[g.size - k])
-
-
-def _interval(values: Sequence[float | None]) -> dict[str, Any]:
-    """Percentile 95% interval and SD of bootstrap replicates (None replicates counted)."""
-    v = np.array([x for x in values if x is not None], dtype=np.float64)
-    missing = len(values) - v.size
-    if v.size < 2:
-        return {"ci_low": None, "ci_high": None, "sd": None, "mean": None, "undefined": missing}
-    lo, hi = np.percentile(v, [2.5, 97.5])
-    return {
-        "ci_low": float(lo),
-        "ci_high": float(hi),
-        "sd": float(np.std(v, ddof=1)),
-        "mean": float(np.mean(v)),
-        "undefined": missing,
-    }
-
-
-def _bands(reps: Array) -> tuple[list[float], list[float]]:
-    lo, hi = np.percentile(reps, [2.5, 97.5], axis=0)
-    return lo.tolist(), hi.tolist()
-
-
-def _replicate(
-    s: Samples,
-    rng: np.random.Generator,
-    members: list[npt.NDArray[np.int64]] | None,
-    over_trials: bool,
-    mean: Array,
-    feasible: npt.NDArray[np.bool_],
-) -> tuple[Array, npt.NDArray[np.bool_]]:
-    """One bootstrap replicate: (gamma_J, feasible) of a resampled set of J.
-
-    `members` lists the J indices of each seed block (None: keep every J).
-    """
-    if members is not None:
-        pick = rng.integers(0, len(members), size=len(members))
-        idx = np.concatenate([members[b] for b in pick])
-    else:
-        idx = np.arange(s.M)
-    if over_trials:
-        t = rng.integers(0, s.T, size=(idx.size, s.T))
-        g = np.take_along_axis(s.gammas[idx], t, axis=1).mean(axis=1)
-    else:
-        g = mean[idx]
-    return g, feasible[idx]
-
-
-def reweighted(s: Samples, source: str, resolutions: Sequence[float]) -> dict[str, dict[str, Any]]:
-    """The feasible fraction and gamma_c under the other supports' ray measures.
-
-    Self-normalised importance weights w = ray_density(J, target) /
-    ray_density(J, source) (optimizers.experiments.nu.sampler) turn the sample of `source`
-    into one of `target`; no new simulation. ess is the effective sample size
-    (sum w)^2 / sum w^2.
-
-    Args:
-        s: The samples, drawn on `source`.
-        source: Their support.
-        resolutions: Resolutions r of gamma_c.
-
-    Returns:
-        Per target support {"feasible", "ess", "gamma_c": {r: value}}.
-    """
-    from optimizers.experiments.nu.sampler import SUPPORTS, ray_density
-
-    mean, _ = s.gamma_stats()
-    feas = s.feasible
-    out: dict[str, dict[str, Any]] = {}
-    order = np.argsort(-mean)
-    for target in SUPPORTS:
-        w = ray_density(s.J, target) / ray_density(s.J, source)
-        w = w / w.sum()
-        ess = float(1.0 / np.sum(w**2))
-        # nu_w(>= g) over the J sorted by gamma, descending: the weight of the
-        # feasible J with gamma_J >= g.
-        cum = np.cumsum(np.where(feas[order], w[order], 0.0))
-        gcs: dict[str, float | None] = {}
-        for r in resolutions:
-            # The 1e-12 keeps summed weights of exactly r (e.g. 4 x 1/400) below r.
-            above = np.flatnonzero((cum > r + 1e-12) & feas[order])
-            gcs[repr(r)] = float(mean[order][above[0]]) if above.size and r * ess >= 1 else None
-        out[target] = {"feasible": float(np.sum(w[feas])), "ess": ess, "gamma_c": gcs}
-    return out
 
 
 @dataclass(frozen=True)
@@ -283,46 +104,6 @@ class Analysis:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
-def _gamma_c_block(
-    s: Samples,
-    resolutions: Sequence[float],
-    n_boot: int,
-    rng: np.random.Generator,
-) -> tuple[dict[str, dict[str, Any]], dict[str, Array]]:
-    """gamma_c per resolution with its three bootstraps, and the survival/density replicates."""
-    mean, _ = s.gamma_stats()
-    feas = s.feasible
-    # Below r = 1/M nu(>= g) > r only says "some J reaches g": gamma_c would be the
-    # sample maximum, which is not resolved; it is reported as None.
-    ok = [r for r in resolutions if r * s.M >= 1]
-    out: dict[str, dict[str, Any]] = {
-        repr(r): {
-            "value": gamma_c(mean, feas, r) if r in ok else None,
-            "resolution": r,
-            "resolvable": r in ok,
-        }
-        for r in resolutions
-    }
-    members = [np.flatnonzero(s.block == b) for b in np.unique(s.block)]
-    reps: dict[str, list[Any]] = {}
-    for kind, over_j, over_t in (
-        ("bootstrap_j", True, False),
-        ("bootstrap_trials", False, True),
-        ("bootstrap_both", True, True),
-    ):
-        vals: dict[float, list[float | None]] = {r: [] for r in ok}
-        store = []
-        for _ in range(n_boot):
-            g, f = _replicate(s, rng, members if over_j else None, over_t, mean, feas)
-            for r in ok:
-                vals[r].append(gamma_c(g, f, r))
-            store.append((g, f))
-        for r in resolutions:
-            out[repr(r)][kind] = _interval(vals.get(r, []))
-        reps[kind] = store
-    return out, reps  # type: ignore[return-value]
-
-
 def analyse(
     s: Samples,
     *,
@@ -364,12 +145,12 @@ def analyse(
         h, _ = np.histogram(g[f], bins=edges)
         return h / (max(1, g.size) * width)
 
-    gc, reps = _gamma_c_block(s, resolutions, n_boot, rng)
+    gc, reps = gamma_c_block(s, resolutions, n_boot, rng)
     both = reps["bootstrap_both"]
     nu_reps = np.array([survival(g, f, grid) for g, f in both])
     de_reps = np.array([density(g, f) for g, f in both])
-    nu_lo, nu_hi = _bands(nu_reps)
-    de_lo, de_hi = _bands(de_reps)
+    nu_lo, nu_hi = bands(nu_reps)
+    de_lo, de_hi = bands(de_reps)
 
     by_trials = _by_trials(s, prefixes, resolutions, n_boot, rng)
     gf = mean[feas]
@@ -411,7 +192,7 @@ def _by_trials(
     by_trials = []
     for tp in [p for p in prefixes if p <= s.T]:
         sp = s.prefix(tp)
-        gcp, _ = _gamma_c_block(sp, resolutions, max(10, n_boot // 5), rng)
+        gcp, _ = gamma_c_block(sp, resolutions, max(10, n_boot // 5), rng)
         clean = sp.feasible
         later = s.feasible
         late = (
