@@ -12,7 +12,7 @@ command, so that each starts from a clean interpreter as a user's would):
   observation, 2 trials, budget 12 episodes, 4 held-out trials, seed 3;
 - `flock-opt optimize --resume` of a finished run (must print, not re-run);
 - `flock-opt compare` of ga, cmaes, random x seeds 0, 1 at the same sizes;
-- `flock-opt reproduce all` with `SMOKE_ARGS` of optimizers/experiments/reproduce/runner.py
+- `flock-opt reproduce all` with `SMOKE_ARGS` of optimizers/experiments/reproduce/targets.py
   (3 trials, 30 agents, 2 samples, 1 GA generation, 1 GA run, 2 GA trials, 2
   survey weights; the tests' settings), which runs every target and part once.
 
@@ -59,7 +59,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from optimizers.experiments.reproduce.runner import SMOKE_ARGS
+from optimizers.experiments.reproduce.targets import SMOKE_ARGS
 
 TINY_ENV = ["--env-kwarg", "n_agents=30", "--env-kwarg", "n_samples=2"]
 TINY_RUN = ["--trials", "2", "--heldout-trials", "4", "--budget-episodes", "12", "--quiet"]

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from optimizers.experiments.reproduce import add_parser, common, main
-from optimizers.experiments.reproduce.runner import ALL_TARGETS, SMOKE_ARGS, build_parser
+from optimizers.experiments.reproduce.runner import ALL_TARGETS, build_parser
+from optimizers.experiments.reproduce.targets import SMOKE_ARGS
 
 TINY = list(SMOKE_ARGS)
 
