@@ -24,77 +24,28 @@ run's, wall time aside.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from optimizers import trial_seeds
-from optimizers.experiments.nu.sampler import SUPPORTS, sample_weights
-from optimizers.experiments.nu.stats import RESOLUTIONS, Analysis, Samples, analyse
+from optimizers.experiments.nu.config import NuConfig
+from optimizers.experiments.nu.files import (
+    NAME,
+    RESULT,
+    SAMPLES,
+    load_samples,
+    log_session,
+    read_sessions,
+    write_samples,
+)
+from optimizers.experiments.nu.sampler import sample_weights
+from optimizers.experiments.nu.stats import RESOLUTIONS, Analysis, analyse
 from optimizers.runs import CachedObjective, RunDir
 
-#: The name written in history.csv's "optimizer" column.
-NAME = "nu"
-RESULT = "nu.json"
-SAMPLES = "samples.csv"
-SESSIONS = "sessions.jsonl"
-
 __all__ = ["NuConfig", "load_samples", "run_nu"]
-
-
-@dataclass(frozen=True)
-class NuConfig:
-    """Everything that fixes the simulations of a nu run (config.json).
-
-    Attributes:
-        env_id: Registered env id (a shared-weights env: "Flock-Metric-v0",
-            "Flock-Topological-v0").
-        samples: M, weight vectors.
-        trials: T, trials per weight vector.
-        seed: Root of the Sobol scrambling and of the trial seeds.
-        support: "cube", "simplex" or "sphere" (optimizers.experiments.nu.sampler).
-        block: Weight vectors per seed block (one batched simulation).
-        env_kwargs: Env keyword overrides (e.g. {"reading": "collision-free"}).
-    """
-
-    env_id: str = "Flock-Metric-v0"
-    samples: int = 256
-    trials: int = 8
-    seed: int = 0
-    support: str = "cube"
-    block: int = 32
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        """Check the values; name the wrong one."""
-        for name, lo in (("samples", 1), ("trials", 1), ("seed", 0), ("block", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-        if self.support not in SUPPORTS:
-            raise ValueError(f"support must be one of {', '.join(SUPPORTS)}, got {self.support!r}")
-
-    @property
-    def n_blocks(self) -> int:
-        """Number of seed blocks."""
-        return -(-self.samples // self.block)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> NuConfig:
-        """Inverse of `to_dict`; unknown keys raise TypeError."""
-        return cls(**d)
 
 
 class _Progress:
@@ -134,82 +85,6 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-
-
-def load_samples(rundir: RunDir, config: NuConfig) -> Samples:
-    """The recorded per-trial outcomes of a run (complete blocks and partial ones).
-
-    Args:
-        rundir: The run directory.
-        config: Its config (for the block size).
-
-    Returns:
-        The Samples of every recorded J, in sampling order.
-    """
-    rows = [r for r in rundir.read_history(repair=False) if r.stage == "search"]
-    rows.sort(key=lambda r: (r.ask, r.index))
-    if not rows:
-        raise ValueError(f"{rundir.history_path} holds no samples yet")
-    return Samples(
-        J=np.array([r.x for r in rows]),
-        block=np.array([r.ask for r in rows], dtype=np.int64),
-        gammas=np.array([r.result.gammas for r in rows], dtype=np.float64),
-        collided=np.array([r.result.collided for r in rows], dtype=bool),
-        broke_up=np.array([r.result.broke_up for r in rows], dtype=bool),
-    )
-
-
-def _log_session(
-    rundir: RunDir, episodes: int, t0: float, load0: tuple[float, ...], command: str
-) -> None:
-    """Append one simulating session to sessions.jsonl (fsynced)."""
-    rec = {
-        "episodes_simulated": int(episodes),
-        "wall_seconds": time.perf_counter() - t0,
-        "loadavg_start": list(load0),
-        "loadavg_end": list(os.getloadavg()),
-        "ended": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "command": command,
-    }
-    with open(rundir.path / SESSIONS, "a", encoding="utf-8") as fh:
-        fh.write(json.dumps(rec) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _read_sessions(rundir: RunDir) -> list[dict[str, Any]]:
-    path = rundir.path / SESSIONS
-    if not path.is_file():
-        return []
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:  # a torn last line
-            break
-    return out
-
-
-_FLOAT_COLUMNS = ("gamma", "gamma_sem", "fc", "breakup_rate")
-
-
-def _write_samples(path: Path, s: Samples) -> None:
-    cols = s.per_j()
-    K = s.J.shape[1]
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow([*(f"J{k + 1}" for k in range(K)), "block", *cols])
-        for i in range(s.M):
-            w.writerow(
-                [
-                    *(repr(float(v)) for v in s.J[i]),
-                    int(s.block[i]),
-                    int(bool(cols["feasible"][i])),
-                    *(repr(float(cols[c][i])) for c in _FLOAT_COLUMNS),
-                ]
-            )
-    os.replace(tmp, path)
 
 
 def run_nu(
@@ -337,7 +212,7 @@ def _simulate(
         # Every session that simulated something, interrupted ones too, is
         # logged with its wall time and load (the timings quoted in the docs).
         if cached.evaluated:
-            _log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
+            log_session(rundir, cached.evaluated * config.trials, t0, load0, command)
 
 
 def _finish(
@@ -358,7 +233,7 @@ def _finish(
         seed=config.seed,
         support=config.support,
     )
-    _write_samples(rundir.path / SAMPLES, samples)
+    write_samples(rundir.path / SAMPLES, samples)
     rundir.write_json(
         RESULT,
         {
@@ -370,7 +245,7 @@ def _finish(
                 "episodes": samples.M * config.trials,
                 "complete": samples.M == config.samples,
                 "recorded_samples": samples.M,
-                "sessions": _read_sessions(rundir),
+                "sessions": read_sessions(rundir),
             },
         },
     )
