@@ -29,10 +29,14 @@ canonicalisation that removes what legitimately changes from run to run:
 - the --out path, replaced by "<OUT>" in any remaining string.
 
 tools/outputs-3b5a5c8.json is the manifest of commit 3b5a5c8 (before the
-run library and the new layout), recorded on the 2-core development machine
-with numba's default threads; compare against it with --against (hashes
-of chaotic trajectories may differ on another CPU or numba version: then
-record the old commit's manifest on that machine with --source).
+run library and the new layout) and tools/outputs-4a5a28d.json that of
+4a5a28d (before the second layout session; 4a5a28d itself differs from
+3b5a5c8's manifest in 38 files and has 12 new ones, what landed between
+them), both recorded on the
+2-core development machine with numba's default threads; compare against one
+with --against (hashes of chaotic trajectories may differ on another CPU or
+numba version: then record the old commit's manifest on that machine with
+--source).
 
 PNG figures and RL model.zip files are not hashed (matplotlib and zip embed
 versions/timestamps); they are listed with their presence only.
