@@ -62,3 +62,20 @@ def test_the_layout_has_one_home_per_rule():
     assert common.trial_states is batch.trial_states
     assert common.rate is stats.wilson_rate and nu_stats.rate is stats.wilson_rate
     assert common.mean_sem is stats.nan_mean_sem_sd and nu_samples.mean_sem is stats.nan_mean_sem_sd
+
+
+def test_only_the_figure_modules_import_matplotlib():
+    # Figures are Figure objects saved to files; nothing else imports matplotlib
+    # (optimizers/anytime is another owner's and still selects a backend).
+    root = DOC.parents[1] / "optimizers"
+    figures = {"plots.py", "experiments/reproduce/figures.py", "experiments/nu/plots.py"}
+    importers = {
+        str(p.relative_to(root))
+        for p in root.rglob("*.py")
+        if "anytime" not in p.parts and "matplotlib" in p.read_text(encoding="utf-8")
+        and any(line.lstrip().startswith(("import matplotlib", "from matplotlib"))
+                for line in p.read_text(encoding="utf-8").splitlines())
+    }  # fmt: skip
+    assert importers == figures
+    for name in figures:
+        assert "matplotlib.use(" not in (root / name).read_text(encoding="utf-8")

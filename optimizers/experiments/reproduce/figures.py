@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from optimizers.evaluation.stats import ISOTROPIC
 from optimizers.experiments.reproduce.settings import STARLING, Settings
@@ -24,7 +25,9 @@ __all__ = [
     "figure",
     "mark_starlings",
     "mollweide",
+    "plot_best_weights",
     "plot_gamma_n",
+    "plot_generations",
     "plot_r3",
     "plot_structure",
 ]
@@ -153,3 +156,24 @@ def plot_structure(
     for a in (a0, a1):
         a.set_xlabel(xlabel)
         a.legend(fontsize=7)
+
+
+def plot_generations(ax: Any, run: dict[str, Any], label: str) -> None:
+    """Min / mean / max population fitness per generation of one run."""
+    gens = run["generations"]
+    g = [r["generation"] for r in gens]
+    ax.fill_between(g, [r["min"] for r in gens], [r["max"] for r in gens], alpha=0.2)
+    ax.plot(g, [r["max"] for r in gens], "-", label=f"{label} max")
+    ax.plot(g, [r["mean"] for r in gens], "--", label=f"{label} mean")
+    ax.plot(g, [r["min"] for r in gens], ":", label=f"{label} min")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
+def plot_best_weights(ax: Any, run: dict[str, Any], names: tuple[str, ...]) -> None:
+    """The best J (scaled to max 1) and the max fitness per generation of one run."""
+    gens = run["generations"]
+    g = [r["generation"] for r in gens]
+    ax.plot(g, [r["max"] for r in gens], "k-", lw=2, label="max gamma")
+    for k, nm in enumerate(names):
+        ax.plot(g, [r["best_J"][k] for r in gens], marker=".", label=nm)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))

@@ -23,7 +23,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from matplotlib.ticker import MaxNLocator
 
 from optimizers.experiments.reproduce import common
 
@@ -207,27 +206,6 @@ def run(settings: common.Settings) -> dict[str, Any]:
     return payload
 
 
-def plot_generations(ax: Any, run: dict[str, Any], label: str) -> None:
-    """Min / mean / max population fitness per generation of one run."""
-    gens = run["generations"]
-    g = [r["generation"] for r in gens]
-    ax.fill_between(g, [r["min"] for r in gens], [r["max"] for r in gens], alpha=0.2)
-    ax.plot(g, [r["max"] for r in gens], "-", label=f"{label} max")
-    ax.plot(g, [r["mean"] for r in gens], "--", label=f"{label} mean")
-    ax.plot(g, [r["min"] for r in gens], ":", label=f"{label} min")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-
-
-def plot_best_weights(ax: Any, run: dict[str, Any], names: tuple[str, ...]) -> None:
-    """The best J (scaled to max 1) and the max fitness per generation of one run."""
-    gens = run["generations"]
-    g = [r["generation"] for r in gens]
-    ax.plot(g, [r["max"] for r in gens], "k-", lw=2, label="max gamma")
-    for k, nm in enumerate(names):
-        ax.plot(g, [r["best_J"][k] for r in gens], marker=".", label=nm)
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-
-
 def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> list[str]:
     written: list[str] = []
     good = [r for r in runs if r["generations"]]
@@ -236,7 +214,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> l
         settings, f"{stem}_generations", 1, len(good), written=written, **panels
     ) as (_fig, axes):
         for ax, r in zip(axes[0], good, strict=True):
-            plot_generations(ax, r, "")
+            common.plot_generations(ax, r, "")
             ax.set_title(f"run seed {r['seed']}: max {r['generations'][-1]['max']:.3f}", fontsize=9)
             ax.set_xlabel("generation")
         axes[0][0].set_ylabel("population fitness gamma(1), 8 trials")
@@ -245,7 +223,7 @@ def _plot(settings: common.Settings, runs: list[dict[str, Any]], stem: str) -> l
         settings, f"{stem}_best_weights", 1, len(good), written=written, **panels
     ) as (_fig, axes):
         for ax, r in zip(axes[0], good, strict=True):
-            plot_best_weights(ax, r, ("J1 cohesion", "J2 alignment", "J3 separation"))
+            common.plot_best_weights(ax, r, ("J1 cohesion", "J2 alignment", "J3 separation"))
             ax.set_title(f"run seed {r['seed']}: best J per generation (max J = 1)", fontsize=9)
             ax.set_xlabel("generation")
         axes[0][0].legend(fontsize=7)

@@ -33,7 +33,7 @@ import numpy as np
 
 from flock_env import measures
 from optimizers.experiments.reproduce import common
-from optimizers.experiments.reproduce.ga import plot_best_weights, plot_generations, run_ga
+from optimizers.experiments.reproduce.ga import run_ga
 from optimizers.experiments.reproduce.optimal_metric import summarise
 from optimizers.experiments.reproduce.structure import RADII
 from optimizers.experiments.reproduce.topological import weight_order
@@ -180,7 +180,7 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
             squeeze=False, written=written,
         ) as (fig, axes):  # fmt: skip
             for c, r in enumerate(runs):
-                plot_generations(axes[0][c], r, "")
+                common.plot_generations(axes[0][c], r, "")
                 best = r["best_search_gamma"]
                 best = float("nan") if best is None else best
                 axes[0][c].set_title(
@@ -188,7 +188,7 @@ def _plot(settings: common.Settings, payload: dict[str, Any], stem: str) -> list
                     fontsize=9,
                 )
                 axes[0][c].set_xlabel("generation")
-                plot_best_weights(axes[1][c], r, WEIGHT_NAMES)
+                common.plot_best_weights(axes[1][c], r, WEIGHT_NAMES)
                 axes[1][c].set_xlabel("generation")
             axes[0][0].set_ylabel(f"population fitness gamma(1), {settings.ga_trials} trials")
             axes[0][0].legend(fontsize=7)
