@@ -38,7 +38,7 @@ The argument types and checks shared by the subcommands are in
 `optimizers.cli.args`. Subcommands are pluggable: `SUBCOMMANDS` lists
 "module:function" strings; each function takes the argparse subparsers
 object, adds one subparser and sets its `func` default to a callable(args)
--> exit code. A later module (e.g. `optimizers.reproduce:add_parser`) is
+-> exit code. A later module (e.g. `optimizers.experiments.reproduce:add_parser`) is
 added by appending it to the list.
 """
 
@@ -73,9 +73,9 @@ SUBCOMMANDS: list[str] = [
     "optimizers.cli.optimize:add_parser",
     "optimizers.cli.evaluate:add_parser",
     "optimizers.cli.compare:add_parser",
-    "optimizers.reproduce:add_parser",
+    "optimizers.experiments.reproduce:add_parser",
     "optimizers.cli.view:add_parser",
-    "optimizers.nu:add_parser",
+    "optimizers.experiments.nu:add_parser",
 ]
 
 #: The built-in optimisers, for --help (`optimizers.common.registry.available()` is the full list).

@@ -39,12 +39,46 @@ def test_env_option_recipe(tmp_path):
 
 
 def test_reproduce_target_recipe():
-    from optimizers.reproduce.report import ROWS
-    from optimizers.reproduce.runner import ALL_TARGETS
+    from optimizers.experiments.reproduce.rows import ROWS
+    from optimizers.experiments.reproduce.runner import ALL_TARGETS
 
     for name, module in ALL_TARGETS.items():
-        assert callable(importlib.import_module(module).run), name
-        assert name in ROWS, name
+        target = importlib.import_module(module)
+        assert callable(target.run) and target.NAME == name, name
+        assert isinstance(target.FILE, str), name
+        builder = ROWS[name]  # its report builder, in a module of its own under rows/
+        assert builder.__module__.startswith("optimizers.experiments.reproduce.rows."), name
+        assert builder.__name__ == "rows", name
+    assert len({f.__module__ for f in ROWS.values()}) >= len(ALL_TARGETS) - 1  # survey shares
+
+
+def test_the_layout_has_one_home_per_rule():
+    # The rules of the page's table live where it says, and nowhere else is a copy.
+    from optimizers.evaluation import batch, stats
+    from optimizers.experiments.nu import samples as nu_samples
+    from optimizers.experiments.nu import stats as nu_stats
+    from optimizers.experiments.reproduce import common
+
+    assert common.trial_states is batch.trial_states
+    assert common.rate is stats.wilson_rate and nu_stats.rate is stats.wilson_rate
+    assert common.mean_sem is stats.nan_mean_sem_sd and nu_samples.mean_sem is stats.nan_mean_sem_sd
+
+
+def test_only_the_figure_modules_import_matplotlib():
+    # Figures are Figure objects saved to files; nothing else imports matplotlib
+    # (optimizers/anytime is another owner's and still selects a backend).
+    root = DOC.parents[1] / "optimizers"
+    figures = {"plots.py", "experiments/reproduce/figures.py", "experiments/nu/plots.py"}
+    importers = {
+        str(p.relative_to(root))
+        for p in root.rglob("*.py")
+        if "anytime" not in p.parts and "matplotlib" in p.read_text(encoding="utf-8")
+        and any(line.lstrip().startswith(("import matplotlib", "from matplotlib"))
+                for line in p.read_text(encoding="utf-8").splitlines())
+    }  # fmt: skip
+    assert importers == figures
+    for name in figures:
+        assert "matplotlib.use(" not in (root / name).read_text(encoding="utf-8")
 
 
 # ------------------------------------------------------------- the size rule
@@ -56,12 +90,14 @@ MAX_FUNCTION_LINES = 80
 MAX_FILE_LINES = {"algorithms": 250, "common": 400, "rl": 300, "cli": 250}
 #: Folders not yet held to the rule, and why (each is another helper's this session).
 EXEMPT = {
-    "anytime": "issue 12: s5-anytime's folder; run_one is 89 lines",
-    "evaluation": "issue 12: s5-layout's folder (backends.py 403 lines), being moved",
-    "nu": "issue 12: s5-layout's folder (run_nu 114, analyse 95 lines), being moved",
-    "reproduce": "issue 12: s5-layout splits report.py (1,104 lines) and common.py (799)",
-    "runs": "issue 12: s5-layout's folder (driver.optimize 86, replay.evaluate 82 lines)",
-    "objective.py": "issue 12: s5-layout moves it into evaluation/ (519 lines)",
+    "anytime": "issue 12: run_one is 89 lines (the anytime study's one run)",
+    "runs": "issue 12: driver.optimize 86 (37 of them docstring), replay.evaluate 82 lines",
+}
+#: Single functions still over the limit, and why (issue 12 lists them as left).
+LONG_FUNCTIONS = {
+    "experiments/reproduce/flags.py:configure": "the argparse flag table of reproduce (85)",
+    "experiments/reproduce/mechanism.py:diagnose": "one frame-by-frame watch loop (88)",
+    "experiments/reproduce/mechanism.py:_plot": "six panels of one figure (81)",
 }
 
 
@@ -80,8 +116,9 @@ def test_no_function_over_80_lines() -> None:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 n = node.end_lineno - node.lineno + 1  # type: ignore[operator]
-                if n > MAX_FUNCTION_LINES:
-                    long.append(f"{path.relative_to(PACKAGE)}:{node.name} ({n} lines)")
+                name = f"{path.relative_to(PACKAGE)}:{node.name}"
+                if n > MAX_FUNCTION_LINES and name not in LONG_FUNCTIONS:
+                    long.append(f"{name} ({n} lines)")
     assert not long, long
 
 
