@@ -1,0 +1,141 @@
+"""A closed-loop RL controller that sets J(t) every step, against the constant optimum J*.
+
+Issue 16, item 4. Train (resumable; re-running a finished run only reloads it):
+
+    nice -n 5 python examples/rl_controller.py train --algo ppo --steps 512000 \\
+        --eval-every 25600 --out runs/rl-controller/ppo
+
+(--algo ppo: shared J on Flock-Metric-v0; ppo-agent: per agent on
+Flock-Metric-PerAgent-v0 through optimizers.rl.shared_policy.SharedAgentPolicy;
+sac: shared J, SAC). Then compare every trained run with J* on the same
+held-out trials, with paired tests, learning curves and J(t) figures:
+
+    python examples/rl_controller.py compare --runs runs/rl-controller/ppo,... \\
+        --out runs/rl-controller
+
+compare writes OUT/compare.json, OUT/compare.md, OUT/learning_curves.png and
+OUT/j_t_<run>.png (the trained policy's J(t) over held-out episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from optimizers.rl.controller import (
+    J_STAR,
+    ControllerConfig,
+    fly,
+    heldout_trial_seeds,
+    paired_test,
+    train_controller,
+)
+from optimizers.rl.controller.heldout import constant_controller
+from optimizers.rl.controller.train import evaluate
+
+
+def _env_kwargs(items: list[str]) -> dict[str, int]:
+    return {k: int(v) for k, _, v in (e.partition("=") for e in items)}
+
+
+def _config(out: Path) -> ControllerConfig:
+    cfg = json.loads((out / "state.json").read_text())["config"]
+    cfg["out"] = Path(cfg["out"])
+    return ControllerConfig(**cfg)
+
+
+def cmd_train(a: argparse.Namespace) -> int:
+    cfg = ControllerConfig(
+        algo=a.algo, total_steps=a.steps, eval_every=a.eval_every, out=a.out, seed=a.seed,
+        n_envs=a.n_envs, heldout_trials=a.heldout_trials, torch_threads=a.torch_threads,
+        env_kwargs=_env_kwargs(a.env_kwarg),
+    )  # fmt: skip
+    run = train_controller(cfg, progress=None if a.quiet else sys.stderr)
+    last = run.curve[-1]
+    start = run.curve[0]["gamma"]
+    print(f"{cfg.algo}: {run.steps:,} steps in {run.wall_s:.0f} s; held-out gamma(1) "
+          f"{last['gamma']:.4f} +- {last['gamma_sem']:.4f} (start, J*: {start:.4f})")  # fmt: skip
+    return 0
+
+
+def cmd_compare(a: argparse.Namespace) -> int:
+    from optimizers.rl.controller.plots import plot_j_t, plot_learning_curves
+
+    runs = [Path(p) for p in a.runs.split(",")]
+    a.out.mkdir(parents=True, exist_ok=True)
+    cfgs = [_config(p) for p in runs]
+    seeds = heldout_trial_seeds(cfgs[0].heldout_trials if a.trials is None else a.trials)
+    kw = dict(cfgs[0].env_kwargs)
+    ref = fly("Flock-Metric-v0", seeds, constant_controller(J_STAR), kw)
+    rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary()}}
+    flights = {}
+    for p, cfg in zip(runs, cfgs, strict=True):
+        run = train_controller(cfg, progress=None)  # finished: loads, does not train
+        fl = evaluate(cfg, run.model, run.vecnormalize, seeds, record=True)
+        flights[p.name] = fl
+        rows[p.name] = {"algo": cfg.algo, "steps": run.steps, "wall_s": run.wall_s,
+                        **fl.summary(), "paired_vs_J*": paired_test(fl, ref)}  # fmt: skip
+        plot_j_t(fl, J_STAR, a.out / f"j_t_{p.name}.png", title=f"{p.name} ({cfg.algo})")
+    plot_learning_curves({p.name: run_curve(p) for p in runs}, ref.summary(),
+                         a.out / "learning_curves.png")  # fmt: skip
+    (a.out / "compare.json").write_text(json.dumps({"trials": len(seeds), "rows": rows}, indent=1))
+    (a.out / "compare.md").write_text(table(rows, len(seeds)))
+    print(table(rows, len(seeds)))
+    return 0
+
+
+def run_curve(path: Path) -> list[dict[str, float]]:
+    from optimizers.rl.controller.train import _read_curve
+
+    return _read_curve(path / "curve.csv")
+
+
+def table(rows: dict[str, Any], trials: int) -> str:
+    """The comparison as a markdown table."""
+    lines = [f"Held-out: {trials} trials of heldout_seeds({2_000_003}, {trials}), paired with J*.",
+             "", "| controller | steps | gamma(1) +- SE | FC | break-up | diff vs J* +- SE "
+             "(t p; Wilcoxon p) | collided only / only J* (McNemar p) |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for name, r in rows.items():
+        if name == "J*":
+            lines.append(f"| J* (constant) | - | {r['gamma']:.4f} +- {r['gamma_sem']:.4f} | "
+                         f"{r['fc']:.3f} | {r['breakup']:.3f} | - | - |")  # fmt: skip
+            continue
+        t = r["paired_vs_J*"]
+        lines.append(
+            f"| {name} ({r['algo']}) | {r['steps']:,} | {r['gamma']:.4f} +- {r['gamma_sem']:.4f} | "
+            f"{r['fc']:.3f} | {r['breakup']:.3f} | {t['diff']:+.4f} +- {t['diff_sem']:.4f} "
+            f"({t['t_p']:.2g}; {t['wilcoxon_p']:.2g}) | {t['fc_only_a']:.0f} / "
+            f"{t['fc_only_ref']:.0f} ({t['fc_mcnemar_p']:.2g}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train", help="train (or resume) one controller")
+    t.add_argument("--algo", choices=("ppo", "ppo-agent", "sac"), default="ppo")
+    t.add_argument("--steps", type=int, default=512_000, help="env steps (the budget)")
+    t.add_argument("--eval-every", type=int, default=25_600)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--n-envs", type=int, default=16)
+    t.add_argument("--heldout-trials", type=int, default=128)
+    t.add_argument("--torch-threads", type=int, default=1)
+    t.add_argument("--out", type=Path, default=Path("runs/rl-controller/ppo"))
+    t.add_argument("--env-kwarg", action="append", default=[], help="KEY=INT (tests)")
+    t.add_argument("--quiet", action="store_true")
+    c = sub.add_parser("compare", help="held-out comparison of trained runs with J*")
+    c.add_argument("--runs", required=True, help="comma-separated run directories")
+    c.add_argument("--trials", type=int, default=None, help="default: the runs' held-out trials")
+    c.add_argument("--out", type=Path, default=Path("runs/rl-controller"))
+    a = ap.parse_args(argv)
+    return cmd_train(a) if a.cmd == "train" else cmd_compare(a)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
