@@ -13,9 +13,10 @@ Minitaur envs: n_steps 2048 / n_envs, 10 epochs, gamma 0.99, GAE 0.95, clip
 160 (two whole 80-step episodes per env and rollout) and minibatches of 256
 instead of 64 (4x fewer gradient steps per rollout). SAC: the zoo's defaults
 (lr 3e-4, buffer 1e6 capped at the run, batch 256, tau 0.005, gamma 0.99,
-automatic entropy), one gradient step per vector step of the 16 envs
-(gradient_steps = 1, train_freq = 1: 1 update per 16 env steps, fewer than
-the zoo's 1 per env step, for the CPU budget).
+automatic entropy), four gradient steps per vector step of the 16 envs
+(train_freq = 1, gradient_steps = 4: one update per 4 env steps, a quarter of
+the zoo's one per env step, for the CPU budget); learning_starts = 100 steps
+per env, during which SB3 samples uniform actions.
 
 Every learner starts at the constant optimum: its deterministic action at
 the start is exactly J* (PPO: the output layer's bias J* and its weights
@@ -51,7 +52,7 @@ def hyperparameters(algo: str, n_envs: int) -> dict[str, Any]:
                 "max_grad_norm": 0.5, "learning_rate": 3e-4}  # fmt: skip
     if algo == "sac":
         return {"learning_rate": 3e-4, "buffer_size": 1_000_000, "batch_size": 256,
-                "tau": 0.005, "gamma": 0.99, "train_freq": 1, "gradient_steps": 1,
+                "tau": 0.005, "gamma": 0.99, "train_freq": 1, "gradient_steps": 4,
                 "learning_starts": 100 * n_envs, "ent_coef": "auto"}  # fmt: skip
     raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
 
