@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from optimizers.objective import FlockObjective
 from optimizers.rl.controller import (
     J_STAR,
     ControllerConfig,
@@ -71,7 +72,9 @@ def cmd_compare(a: argparse.Namespace) -> int:
     seeds = heldout_trial_seeds(cfgs[0].heldout_trials if a.trials is None else a.trials)
     kw = dict(cfgs[0].env_kwargs)
     ref = fly("Flock-Metric-v0", seeds, constant_controller(J_STAR), kw)
-    rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary()}}
+    # The same J* through the optimisers' objective (dropped samples left out of the mean).
+    obj = FlockObjective("Flock-Metric-v0", trials=len(seeds), **kw).evaluate([J_STAR], seeds)[0]
+    rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary(), "objective": obj.fitness}}
     flights = {}
     for p, cfg in zip(runs, cfgs, strict=True):
         run = train_controller(cfg, progress=None)  # finished: loads, does not train
@@ -102,7 +105,8 @@ def table(rows: dict[str, Any], trials: int) -> str:
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, r in rows.items():
         if name == "J*":
-            lines.append(f"| J* (constant) | - | {r['gamma']:.4f} +- {r['gamma_sem']:.4f} | "
+            lines.append(f"| J* (constant; objective {r['objective']:.4f}) | - | "
+                         f"{r['gamma']:.4f} +- {r['gamma_sem']:.4f} | "
                          f"{r['fc']:.3f} | {r['breakup']:.3f} | - | - |")  # fmt: skip
             continue
         t = r["paired_vs_J*"]

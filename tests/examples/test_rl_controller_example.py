@@ -33,4 +33,4 @@ def test_rl_controller_example(tmp_path: Path) -> None:
         assert row["paired_vs_J*"]["trials"] == 3
         assert (tmp_path / "cmp" / f"j_t_{name}.png").stat().st_size > 0
     assert (tmp_path / "cmp" / "learning_curves.png").stat().st_size > 0
-    assert "| J* (constant) |" in (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| J* (constant; objective " in (tmp_path / "cmp" / "compare.md").read_text()
