@@ -26,6 +26,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from optimizers.objective import FlockObjective
 from optimizers.rl.controller import (
     J_STAR,
@@ -75,6 +77,13 @@ def cmd_compare(a: argparse.Namespace) -> int:
     # The same J* through the optimisers' objective (dropped samples left out of the mean).
     obj = FlockObjective("Flock-Metric-v0", trials=len(seeds), **kw).evaluate([J_STAR], seeds)[0]
     rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary(), "objective": obj.fitness}}
+    # Chaos control: J* rounded to float32 (what a policy outputs; the untrained policy's
+    # flock) differs from J* by < 1e-7 relative, yet its trajectories decorrelate within
+    # the 8 s. Its paired difference is the noise floor of the paired test.
+    j32 = [float(v) for v in np.asarray(J_STAR, dtype=np.float32)]
+    ctl = fly("Flock-Metric-v0", seeds, constant_controller(j32), kw)
+    rows["J* float32"] = {"algo": "constant", "steps": 0, "wall_s": 0.0, **ctl.summary(),
+                          "paired_vs_J*": paired_test(ctl, ref)}  # fmt: skip
     flights = {}
     for p, cfg in zip(runs, cfgs, strict=True):
         run = train_controller(cfg, progress=None)  # finished: loads, does not train

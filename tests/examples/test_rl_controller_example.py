@@ -26,7 +26,7 @@ def test_rl_controller_example(tmp_path: Path) -> None:
     runs = f"{tmp_path / 'ppo'},{tmp_path / 'sac'}"
     assert ex.main(["compare", "--runs", runs, "--out", str(tmp_path / "cmp")]) == 0
     rec = json.loads((tmp_path / "cmp" / "compare.json").read_text())
-    assert rec["trials"] == 3 and set(rec["rows"]) == {"J*", "ppo", "sac"}
+    assert rec["trials"] == 3 and set(rec["rows"]) == {"J*", "J* float32", "ppo", "sac"}
     for name in ("ppo", "sac"):
         row = rec["rows"][name]
         assert row["steps"] == 320 and 0.0 <= row["gamma"] <= 1.0
