@@ -68,7 +68,12 @@ def test_only_the_figure_modules_import_matplotlib():
     # Figures are Figure objects saved to files; nothing else imports matplotlib
     # (optimizers/anytime is another owner's and still selects a backend).
     root = DOC.parents[1] / "optimizers"
-    figures = {"plots.py", "experiments/reproduce/figures.py", "experiments/nu/plots.py"}
+    figures = {
+        "plots.py",
+        "experiments/reproduce/figures.py",
+        "experiments/nu/plots.py",
+        "rl/controller/plots.py",
+    }
     importers = {
         str(p.relative_to(root))
         for p in root.rglob("*.py")

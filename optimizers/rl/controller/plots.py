@@ -14,13 +14,11 @@ __all__ = ["plot_j_t", "plot_learning_curves"]
 _NAMES = ("J1 cohesion", "J2 alignment", "J3 separation")
 
 
-def _plt() -> object:
-    import matplotlib
+def _figure(figsize: tuple[float, float]) -> object:
+    # A Figure object saved to a file: no pyplot, no backend chosen for the user.
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return Figure(figsize=figsize)
 
 
 def plot_learning_curves(
@@ -35,8 +33,8 @@ def plot_learning_curves(
         ref: J*'s summary on the same held-out trials (gamma, gamma_sem, fc, breakup).
         path: The PNG to write.
     """
-    plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))  # type: ignore[attr-defined]
+    fig = _figure((16, 4.2))
+    axes = fig.subplots(1, 3)  # type: ignore[attr-defined]
     for name, rows in curves.items():
         s = np.array([r["steps"] for r in rows])
         g = np.array([r["gamma"] for r in rows])
@@ -62,9 +60,8 @@ def plot_learning_curves(
         ax.set_xlabel("env steps")
         ax.set_title(title)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)  # type: ignore[attr-defined]
+    fig.tight_layout()  # type: ignore[attr-defined]
+    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
 
 
 def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "") -> None:
@@ -82,12 +79,12 @@ def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "
     """
     if flight.actions is None or flight.gamma_t is None:
         raise ValueError("plot_j_t needs a Flight flown with record=True")
-    plt = _plt()
     A = flight.actions.astype(np.float64)
     per_agent = A.ndim == 4
     Am = A.mean(axis=2) if per_agent else A  # (T, M, K)
     t = 0.1 * np.arange(1, A.shape[0] + 1)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.2))  # type: ignore[attr-defined]
+    fig = _figure((13, 4.2))
+    axes = fig.subplots(1, 2)  # type: ignore[attr-defined]
     for k in range(Am.shape[-1]):
         q25, med, q75 = np.percentile(Am[:, :, k], [25, 50, 75], axis=1)
         (line,) = axes[0].plot(t, med, label=f"{_NAMES[k]} (median over trials)")
@@ -110,7 +107,6 @@ def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "
     for ax in axes:
         ax.set_xlabel("t (s)")
         ax.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)  # type: ignore[attr-defined]
+    fig.suptitle(title)  # type: ignore[attr-defined]
+    fig.tight_layout()  # type: ignore[attr-defined]
+    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
