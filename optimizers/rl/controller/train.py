@@ -192,6 +192,26 @@ def _row(steps: int, wall: float, train_rate: float, rate: float, fl: Flight,
         fl.actions.reshape(-1, fl.actions.shape[-1]).mean(axis=0, dtype=np.float64))}  # fmt: skip
 
 
+def _checkpoint(
+    out: Path,
+    cfg: ControllerConfig,
+    model: Any,
+    vn: Any,
+    curve: list[dict[str, float]],
+    state: dict[str, Any],
+) -> None:
+    # Model, normalisation statistics, replay buffer and curve first; state.json
+    # last, so a run interrupted in between resumes from the previous checkpoint.
+    _atomic_save(model.save, out / "checkpoint.zip")
+    _atomic_save(vn.save, out / "vecnormalize.pkl")
+    if cfg.algo == "sac":
+        _atomic_save(model.save_replay_buffer, out / "replay_buffer.pkl")
+    _write_curve(out / "curve.csv", curve)
+    tmp = (out / "state.json").with_suffix(".tmp")
+    tmp.write_text(json.dumps(state, indent=1))
+    tmp.replace(out / "state.json")
+
+
 def train_controller(
     cfg: ControllerConfig, *, resume: bool = True, progress: Any = None
 ) -> ControllerRun:
@@ -260,15 +280,8 @@ def train_controller(
             _row(done, wall, steps / (t1 - t0), steps / (t2 - t0), fl, venv.pop_episodes())
         )
         bar.note = f"held-out gamma(1) {curve[-1]['gamma']:.4f} (J* row: {curve[0]['gamma']:.4f})"
-        _atomic_save(model.save, ckpt)
-        _atomic_save(vn.save, vn_path)
-        if cfg.algo == "sac":
-            _atomic_save(model.save_replay_buffer, buf_path)
-        _write_curve(curve_path, curve)
         state = {"steps": done, "wall_s": wall, "total_steps": total, "config": cfg.to_json()}
-        tmp = state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(state, indent=1))
-        tmp.replace(state_path)
+        _checkpoint(out, cfg, model, vn, curve, state)
     bar.finish(done)
     model.save(str(out / "model.zip"))
     vn.training = False
