@@ -57,7 +57,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from flock_env import _grid
+from flock_env import _grid, _measure
 
 # Sums may be reassociated (so that the loops over j vectorise) and multiply-adds
 # fused; no assumption about NaN or inf is made, so the inf sentinels are safe.
@@ -1229,6 +1229,32 @@ def _advance_flock(
         min_nn[b, n_frames - 1] = math.sqrt(m)
 
 
+@njit(cache=True)
+def _output_flock(
+    S: np.ndarray, n_frames: int, b: int, Xo: np.ndarray, Vo: np.ndarray, mq: tuple, mo: tuple
+) -> None:
+    """Copy flock b's final state into Xo[b], Vo[b] (N, 3); with a request, measure it there.
+
+    mq: (orders, border, hull (1, N), n_keep, want_nn, R, use_grid, active) of a
+    `_measure.Request`; mo: the outputs of `_measure.outputs`. The measurement
+    is `_measure._flock`, the one the batch snapshot calls, so its values are
+    the same whether it runs here (in the kernel's parallel region, right after
+    the flock's frames) or in a separate call.
+    """
+    last = n_frames % 2
+    for i in range(S.shape[3]):
+        for c in range(3):
+            Xo[b, i, c] = S[last, c, b, i]
+            Vo[b, i, c] = S[last, 3 + c, b, i]
+    orders, border, hull, n_keep, want_nn, R, use_grid, active = mq
+    if active:
+        gamma, axes, dist, idx, count, stats = mo
+        _measure._flock(
+            Xo[b], Vo[b], orders, border, hull[0], n_keep, want_nn, R, gamma[b], axes[b],
+            dist[b], idx[b], count[b], stats[b], use_grid,
+        )  # fmt: skip
+
+
 @njit(parallel=True, cache=True)
 def _run_by_flock(
     S: np.ndarray,
@@ -1253,6 +1279,10 @@ def _run_by_flock(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "flocks": each thread runs every frame of the flocks it takes."""
     for bb in prange(S.shape[2]):
@@ -1262,6 +1292,7 @@ def _run_by_flock(
             S, J, r0, opt, prm, np.int64(bb), numba.get_thread_id(), n_frames, min_nn, radius,
             sp, com, nn, rows, tops, cbrt, geom, start, order, Q, pos, ids, cnt, gat,
         )  # fmt: skip
+        _output_flock(S, n_frames, np.int64(bb), Xo, Vo, mq, mo)
 
 
 @njit(cache=True)
@@ -1288,6 +1319,10 @@ def _run_serial(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
@@ -1295,6 +1330,7 @@ def _run_serial(
             S, J, r0, opt, prm, b, 0, n_frames, min_nn, radius, sp, com, nn, rows, tops, cbrt,
             geom, start, order, Q, pos, ids, cnt, gat,
         )  # fmt: skip
+        _output_flock(S, n_frames, b, Xo, Vo, mq, mo)
 
 
 #: Agents per work item of the "agents" driver.
@@ -1325,6 +1361,10 @@ def _run_by_agent(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "agents": every frame is split over chunks of AGENT_CHUNK updating agents.
 
@@ -1360,6 +1400,8 @@ def _run_by_agent(
         for b in range(B):
             m = _min_nn2(S, last, b, opt, rows, tops, 0, geom, start, order)
             min_nn[b, n_frames - 1] = math.sqrt(m)
+    for b in range(B):
+        _output_flock(S, n_frames, b, Xo, Vo, mq, mo)
 
 
 # ----------------------------------------------------------------------------------
@@ -1429,7 +1471,8 @@ def run(
     use_grid: int = -1,
     plan: tuple[np.ndarray, np.ndarray] | None = None,
     sequential: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    measure: _measure.Request | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple | None]:
     """Advance model 0 (metric) or 1 (topological) by n_frames frames.
 
     use_grid: 1 cell lists, 0 all pairs, -1 (default) cell lists from
@@ -1441,8 +1484,15 @@ def run(
     sequential: the agents of a frame update one after another, each reading the
         velocities (and speeds) as the earlier ones left them; positions move at the
         end of the frame. False: all read the previous frame's state.
+    measure: a snapshot of the final state (`_measure.Request`, not hanisch),
+        taken by the thread that ran the flock's frames right after them, in the
+        same parallel region: one parallel region per interval instead of two,
+        which matters when other processes deschedule a thread (docs/MODEL.md,
+        "Kernels"). None: no measurement.
 
-    Returns (X, V, min_nn (B, n_frames), radius (B, n_frames)).
+    Returns (X, V, min_nn (B, n_frames), radius (B, n_frames), measured): measured
+    is the outputs of `_measure.snapshot` (gamma, axes, dist, idx, count_R, stats),
+    or None without a request.
     """
     B, N, _ = X.shape
     if plan is None:
@@ -1495,14 +1545,27 @@ def run(
         np.empty((Bg, Ng), dtype=np.int64), np.empty((Bg, 7, Ng)),
         np.empty((Bg, Ng), dtype=np.int64), ids, cnt, np.empty((slots, 19, N)),
     )  # fmt: skip
+    X_out = np.empty((B, N, 3))
+    V_out = np.empty((B, N, 3))
+    if measure is None:  # arrays of the same types: one compiled version of each driver
+        mq = (_NO_ORDERS, 0, np.zeros((1, N)), 0, False, 0.0, -1, False)
+        mo = _measure.outputs(1, N, 0, 0)
+    else:
+        if measure.border == _measure.BORDER_CODES["hanisch"]:
+            raise ValueError("the hanisch border cannot be measured inside the kernel")
+        mq = (np.ascontiguousarray(measure.orders, dtype=np.int64), int(measure.border),
+              np.zeros((1, N)), int(measure.n_keep), bool(measure.want_nn), float(measure.R),
+              int(measure.use_grid), True)  # fmt: skip
+        mo = _measure.outputs(B, N, mq[0].shape[0], mq[3])
+    args = (*args, X_out, V_out, mq, mo)
     if driver == "serial":
         _run_serial(*args)
     else:
         _run_parallel(_run_by_flock if driver == "flocks" else _run_by_agent, args, threads)
-    last = S[n_frames % 2]
-    X_out = np.ascontiguousarray(np.moveaxis(last[:3], 0, 2))
-    V_out = np.ascontiguousarray(np.moveaxis(last[3:], 0, 2))
-    return X_out, V_out, min_nn, radius
+    return X_out, V_out, min_nn, radius, (None if measure is None else mo)
+
+
+_NO_ORDERS = np.zeros(0, dtype=np.int64)
 
 
 #: Work items a thread takes at a time in the parallel drivers (dynamic schedule).

@@ -24,6 +24,7 @@ neighbour (fewer than k candidates) is marked by index -1 and distance inf.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -631,6 +632,36 @@ def _parallel(B: int) -> bool:
     return B >= PARALLEL_MIN_FLOCKS and numba.get_num_threads() >= 2
 
 
+class Request(NamedTuple):
+    """The checked arguments of a snapshot measured inside the frame kernel (`_kernels.run`).
+
+    orders (m,) int64 ranks of gamma_t(n); border a BORDER_CODES value other
+    than hanisch (whose hull distances need the final state in numpy first);
+    n_keep, want_nn, R, use_grid as in `snapshot`.
+    """
+
+    orders: np.ndarray
+    border: int
+    n_keep: int
+    want_nn: bool
+    R: float
+    use_grid: int = -1
+
+
+def outputs(
+    B: int, N: int, m: int, n_keep: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The output arrays of a snapshot of B flocks of N agents: see `snapshot`'s Returns."""
+    return (
+        np.empty((B, m)),
+        np.empty((B, m, 3)),
+        np.empty((B, N, n_keep)),
+        np.empty((B, N, n_keep), dtype=np.int64),
+        np.zeros((B, N), dtype=np.int64),
+        np.zeros((B, N_STATS)),
+    )
+
+
 def snapshot(
     X: np.ndarray,
     V: np.ndarray,
@@ -664,13 +695,7 @@ def snapshot(
         unless want_nn; rows STAT_*).
     """
     B, N, _ = X.shape
-    m = orders.shape[0]
-    gamma = np.empty((B, m))
-    axes = np.empty((B, m, 3))
-    dist = np.empty((B, N, n_keep))
-    idx = np.empty((B, N, n_keep), dtype=np.int64)
-    count_R = np.zeros((B, N), dtype=np.int64)
-    stats = np.zeros((B, N_STATS))
+    gamma, axes, dist, idx, count_R, stats = outputs(B, N, orders.shape[0], n_keep)
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip

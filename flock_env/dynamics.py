@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from flock_env import _kernels
+from flock_env import _kernels, _measure
 from flock_env.params import FlockParams, MetricParams, TopologicalParams
 
 Array = npt.NDArray[np.float64]
@@ -394,6 +394,48 @@ def simulate(
         FrameRun(X, V, min_nn (B, n_frames), radius (B, n_frames)). The inputs are
         not modified.
     """
+    return _simulate(X, V, J, params, n_frames, r0, rng, driver, search, None)[0]
+
+
+def simulate_measured(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    J: npt.ArrayLike,
+    params: FlockParams,
+    n_frames: int,
+    r0: npt.ArrayLike | None,
+    request: _measure.Request,
+) -> tuple[FrameRun, tuple[Array, ...]]:
+    """`simulate`, and a snapshot of the final state taken inside the same compiled call.
+
+    Each flock is measured by the thread that ran its frames, right after them
+    (`_kernels.run`'s measure): one parallel region per interval rather than
+    two. For `flock_env.observation` and the envs, which build the request
+    (`flock_env.measures.snapshot_request`) and wrap the outputs
+    (`flock_env.measures.snapshot_of`).
+
+    Returns:
+        (the FrameRun, the outputs of `_measure.snapshot`).
+    """
+    run, measured = _simulate(X, V, J, params, n_frames, r0, None, "auto", "auto", request)
+    if measured is None:  # unreachable: _kernels.run measures whenever asked
+        raise RuntimeError("the kernel returned no measurement")
+    return run, measured
+
+
+def _simulate(
+    X: npt.ArrayLike,
+    V: npt.ArrayLike,
+    J: npt.ArrayLike,
+    params: FlockParams,
+    n_frames: int,
+    r0: npt.ArrayLike | None,
+    rng: Rngs,
+    driver: str,
+    search: str,
+    request: _measure.Request | None,
+) -> tuple[FrameRun, tuple[Array, ...] | None]:
+    """`simulate` with an optional measurement request (see `simulate_measured`)."""
     Xa, Va = _check_state(X, V)
     B, N, _ = Xa.shape
     if int(n_frames) != n_frames or n_frames < 0:
@@ -418,12 +460,12 @@ def simulate(
         speed_rule = _kernels.SPEED_RULES[str(params.speed_rule)]
         separation = _kernels.SEPARATIONS[str(params.separation)]
     plan = update_plan(params, Xa, Va, int(n_frames), rng)
-    Xo, Vo, min_nn, radius = _kernels.run(
+    Xo, Vo, min_nn, radius, measured = _kernels.run(
         model, Xa, Va, Ja, r, R, params.R0, params.eta, n_c, nearest, int(n_frames), driver,
         speed_rule=speed_rule, separation=separation, use_grid=SEARCHES[search], plan=plan,
-        sequential=params.update == "sequential",
+        sequential=params.update == "sequential", measure=request,
     )  # fmt: skip
-    return FrameRun(Xo, Vo, min_nn, radius)
+    return FrameRun(Xo, Vo, min_nn, radius), measured
 
 
 def metric_step(

@@ -353,6 +353,58 @@ class Snapshot:
         return Snapshot(**{f: getattr(self, f)[sel] for f in self.__dataclass_fields__})
 
 
+def snapshot_of(outputs: tuple[np.ndarray, ...]) -> Snapshot:
+    """The Snapshot of the compiled measurement's outputs (gamma, axes, dist, idx, count, stats).
+
+    Every Snapshot is made here, whether measured by `snapshot` or inside the
+    frame kernel (`flock_env.dynamics.simulate_measured`).
+    """
+    gamma, _, dist, idx, count, stats = outputs
+    return Snapshot(
+        gamma=gamma,
+        polarization=stats[:, _measure.STAT_POLARIZATION],
+        min_nn=stats[:, _measure.STAT_MIN_NN],
+        mean_nn=stats[:, _measure.STAT_MEAN_NN],
+        radius=stats[:, _measure.STAT_RADIUS],
+        mean_speed=stats[:, _measure.STAT_MEAN_SPEED],
+        nn_dist=dist,
+        nn_idx=idx,
+        count=count,
+    )
+
+
+def snapshot_request(
+    n_agents: int,
+    n_max: int = 10,
+    border: str = "none",
+    *,
+    n_neighbours: int = 0,
+    count_radius: float | None = None,
+) -> _measure.Request:
+    """The checked arguments of `snapshot` for flocks of n_agents, as the kernels take them.
+
+    `flock_env.dynamics.simulate_measured` measures with it inside the frame
+    kernel. The arguments are those of `snapshot`; the border "hanisch" is
+    accepted here, but only `snapshot` can measure it (its hull distances are
+    computed in numpy from the final state).
+    """
+    if n_max != 0:
+        _check_order(n_max, n_agents, "n_max")
+    if n_neighbours != 0:
+        _check_order(n_neighbours, n_agents, "n_neighbours")
+    border = check_border(border)
+    if count_radius is not None:
+        _check_length(count_radius, "count_radius")
+    orders = _ORDERS[:n_max] if n_max <= _ORDERS.size else np.arange(1, n_max + 1, dtype=np.int64)
+    return _measure.Request(
+        orders=orders,
+        border=_measure.BORDER_CODES[border],
+        n_keep=int(n_neighbours),
+        want_nn=True,
+        R=0.0 if count_radius is None else float(count_radius),
+    )
+
+
 def snapshot(
     X: npt.ArrayLike,
     V: npt.ArrayLike,
@@ -393,35 +445,13 @@ def snapshot(
     else:
         x, v = X, V  # type: ignore[assignment]
     # The scalar arguments are always checked (cheap, and the kernel trusts them).
-    n_agents = x.shape[1]
-    if n_max != 0:
-        _check_order(n_max, n_agents, "n_max")
-    if n_neighbours != 0:
-        _check_order(n_neighbours, n_agents, "n_neighbours")
-    border = check_border(border)
-    if count_radius is not None:
-        _check_length(count_radius, "count_radius")
-    hull_d = _hull_distance(x) if border == "hanisch" and n_max > 0 else None
-    gamma, _, dist, idx, count, stats = _measure.snapshot(
-        x,
-        v,
-        _ORDERS[:n_max] if n_max <= _ORDERS.size else np.arange(1, n_max + 1, dtype=np.int64),
-        _measure.BORDER_CODES[border],
-        hull_d,
-        n_neighbours,
-        True,
-        0.0 if count_radius is None else float(count_radius),
+    req = snapshot_request(
+        x.shape[1], n_max, border, n_neighbours=n_neighbours, count_radius=count_radius
     )
-    return Snapshot(
-        gamma=gamma,
-        polarization=stats[:, _measure.STAT_POLARIZATION],
-        min_nn=stats[:, _measure.STAT_MIN_NN],
-        mean_nn=stats[:, _measure.STAT_MEAN_NN],
-        radius=stats[:, _measure.STAT_RADIUS],
-        mean_speed=stats[:, _measure.STAT_MEAN_SPEED],
-        nn_dist=dist,
-        nn_idx=idx,
-        count=count,
+    hanisch = req.border == _measure.BORDER_CODES["hanisch"]
+    hull_d = _hull_distance(x) if hanisch and n_max > 0 else None
+    return snapshot_of(
+        _measure.snapshot(x, v, req.orders, req.border, hull_d, req.n_keep, req.want_nn, req.R)
     )
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flock_env import measures
-from flock_env.dynamics import initial_state, simulate
+from flock_env.dynamics import FrameRun, initial_state, simulate, simulate_measured
 from flock_env.measures import Border
 from flock_env.params import FlockParams, TopologicalParams
 
@@ -152,7 +152,11 @@ def fly_interval(
         The Flight.
     """
     frames = params.sample_every if n_frames is None else n_frames
-    run = simulate(X, V, J, params, frames, r0=r0)
+    return _judge(simulate(X, V, J, params, frames, r0=r0), params)
+
+
+def _judge(run: FrameRun, params: FlockParams) -> Flight:
+    """The Flight of a simulated interval: its events judged by `params.event_check`."""
     min_nn, radius = run.min_nn, run.radius  # (B, frames), the state after each frame
     if params.event_check == "samples":
         # Only the sample time counts: blank every frame but the last.
@@ -207,12 +211,21 @@ def advance_interval(
         The Interval.
     """
     n_max = default_n_max(params.n_agents) if n_max is None else n_max
-    flight = fly_interval(X, V, J, params, r0, n_frames)
-    # The state comes from the kernel (checked, contiguous, finite): no re-check.
-    measured = measures.snapshot(
-        flight.X, flight.V, n_max, border, n_neighbours=n_neighbours,
-        count_radius=count_radius, check=False,
-    )  # fmt: skip
+    if border == "hanisch":  # the hull distances are computed in numpy on the final state
+        flight = fly_interval(X, V, J, params, r0, n_frames)
+        # The state comes from the kernel (checked, contiguous, finite): no re-check.
+        measured = measures.snapshot(
+            flight.X, flight.V, n_max, border, n_neighbours=n_neighbours,
+            count_radius=count_radius, check=False,
+        )  # fmt: skip
+    else:  # measured in the kernel's parallel region, by the thread that ran each flock
+        frames = params.sample_every if n_frames is None else n_frames
+        request = measures.snapshot_request(
+            np.shape(X)[1], n_max, border, n_neighbours=n_neighbours, count_radius=count_radius
+        )
+        run, outputs = simulate_measured(X, V, J, params, frames, r0, request)
+        flight = _judge(run, params)
+        measured = measures.snapshot_of(outputs)
     fields = {f: getattr(flight, f) for f in flight.__dataclass_fields__}
     return Interval(**fields, gamma=measured.gamma, measured=measured)
 

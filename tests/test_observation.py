@@ -171,3 +171,50 @@ def test_small_flocks_observe_with_the_default_n_max(n_agents: int) -> None:
         np.testing.assert_array_equal(obs.dropped, SHORT["n_samples"])
     with pytest.raises(ValueError, match="n_max"):
         run_observation(p, (0.0, 1.0, 0.0), 2, 0, n_max=n_agents)
+
+
+@pytest.mark.parametrize("model", ["metric", "topological"])
+@pytest.mark.parametrize("border", ["none", "sphere", "sphere_only"])
+@pytest.mark.parametrize("B", [1, 5])
+def test_measured_in_the_kernel_equals_measured_after(model: str, border: str, B: int) -> None:
+    """advance_interval measures inside the frame kernel (`simulate_measured`): the
+    same state and the same measurement, bit for bit, as `simulate` followed by
+    `measures.snapshot`, serial (B = 1) and parallel, with per-agent outputs."""
+    p = (MetricParams if model == "metric" else TopologicalParams)(n_agents=30, **SHORT)
+    state = initial_state(p, B, np.random.default_rng(11))
+    X, V = state[0], state[1]
+    r0 = state[2] if model == "topological" else None
+    J = np.random.default_rng(12).uniform(0.0, 1.0, (B, p.n_weights))
+    iv = advance_interval(X, V, J, p, r0, n_max=5, border=border, n_neighbours=3,
+                          count_radius=1.5)  # fmt: skip
+    run = simulate(X, V, J, p, p.sample_every, r0=r0)
+    snap = measures.snapshot(run.X, run.V, 5, border, n_neighbours=3, count_radius=1.5)
+    np.testing.assert_array_equal(iv.X, run.X)
+    np.testing.assert_array_equal(iv.V, run.V)
+    for field in snap.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(iv.measured, field), getattr(snap, field))
+    assert np.isfinite(iv.gamma).any()
+
+
+def test_measured_in_the_kernel_handles_two_agents_and_coincident_ones() -> None:
+    """N = 2 (one rank) and a flock with two agents at one place: the same as measured after."""
+    p = MetricParams(n_agents=2, **SHORT)
+    X = np.array([[[0.0, 0.0, 0.0], [0.5, 0.1, 0.0]]])
+    V = np.array([[[0.05, 0.0, 0.0], [0.05, 0.01, 0.0]]])
+    J = np.array([[0.2, 0.9, 1.0]])
+    iv = advance_interval(X, V, J, p, n_max=1, n_neighbours=1)
+    run = simulate(X, V, J, p, p.sample_every)
+    snap = measures.snapshot(run.X, run.V, 1, n_neighbours=1)
+    np.testing.assert_array_equal(iv.measured.gamma, snap.gamma)  # NaN: < 3 directions
+    np.testing.assert_array_equal(iv.measured.min_nn, snap.min_nn)
+    p = MetricParams(n_agents=12, **SHORT)
+    X, V = initial_state(p, 2, np.random.default_rng(5))
+    X[:, 1] = X[:, 0]  # agents 0 and 1 coincide
+    V[:, 1] = V[:, 0]  # ... and fly on together
+    J = np.tile([0.2, 0.9, 1.0], (2, 1))
+    iv = advance_interval(X, V, J, p, n_max=4, n_frames=1)
+    run = simulate(X, V, J, p, 1)
+    snap = measures.snapshot(run.X, run.V, 4)
+    for field in snap.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(iv.measured, field), getattr(snap, field))
+    assert (iv.measured.min_nn == 0.0).all()

@@ -29,7 +29,7 @@ from flock_env.dynamics import initial_state
 from flock_env.envs import features
 from flock_env.envs.settings import EnvSettings, Params, check_int
 from flock_env.measures import ISOTROPIC
-from flock_env.observation import Flight, fly_interval, warm_up
+from flock_env.observation import Flight, advance_interval, fly_interval, warm_up
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -215,8 +215,8 @@ class FlockBatch:
             StepResult for the m flocks.
         """
         k = self._sel(idx)
-        flight = self._fly(k, J)
-        return self._score(k, J, flight, self._measure(k))
+        flight, snap = self._fly(k, J, measure=True)
+        return self._score(k, J, flight, self._measure(k) if snap is None else snap)
 
     def step_and_reset(
         self,
@@ -249,7 +249,7 @@ class FlockBatch:
             empty = np.zeros(0, dtype=bool)
             return StepResult(reward=np.zeros(0), terminated=empty, truncated=empty.copy())
         ks = self._sel(step_idx)
-        flight = self._fly(ks, J)
+        flight = self._fly(ks, J, measure=False)[0]
         self._draw(reset_idx, rngs)
         both = np.union1d(step_idx, reset_idx).astype(np.intp)
         snap = self._measure(self._sel(both))
@@ -257,9 +257,16 @@ class FlockBatch:
         self._begin(reset_idx, snap.rows(np.searchsorted(both, reset_idx)))
         return self._score(ks, J, flight, snap.rows(np.searchsorted(both, step_idx)))
 
-    def _fly(self, k: npt.NDArray[np.intp] | slice, J: FloatArray) -> Flight:
-        """Simulate one step of the flocks k (the warm-up first where an episode starts)."""
-        p = self.params
+    def _fly(
+        self, k: npt.NDArray[np.intp] | slice, J: FloatArray, measure: bool
+    ) -> tuple[Flight, measures.Snapshot | None]:
+        """Simulate one step of the flocks k (the warm-up first where an episode starts).
+
+        With measure (and a border other than hanisch), the end state is measured
+        inside the same compiled call (`observation.advance_interval`); else the
+        Snapshot is None and the caller measures.
+        """
+        p, s = self.params, self.settings
         X, V = self.X[k], self.V[k]
         r0 = None if self.r0 is None else self.r0[k]
         if p.warmup_frames > 0:
@@ -269,9 +276,17 @@ class FlockBatch:
                 X[first], V[first] = warm_up(
                     X[first], V[first], J[first], p, None if r0 is None else r0[first]
                 )
-        flight = fly_interval(X, V, J, p, r0)
+        snap = None
+        if measure and s.border != "hanisch":
+            iv = advance_interval(
+                X, V, J, p, r0, n_max=s.n_profile, border=s.border,
+                n_neighbours=self._n_neighbours, count_radius=self._count_radius,
+            )  # fmt: skip
+            flight, snap = iv, iv.measured
+        else:
+            flight = fly_interval(X, V, J, p, r0)
         self.X[k], self.V[k] = flight.X, flight.V
-        return flight
+        return flight, snap
 
     def _score(
         self,

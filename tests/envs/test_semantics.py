@@ -257,7 +257,7 @@ def test_reward_n_and_border_choose_the_measurement() -> None:
 
 def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch) -> None:
     """A NaN sample gets the mean of the episode's earlier valid samples (1/3 if none)."""
-    real = measures.snapshot
+    real = measures.snapshot_of  # every Snapshot, whichever call measured it
     drop_at = {1, 3, 4}  # step numbers whose gamma_t(1) is dropped
     calls = {"n": -1}  # the reset's measurement is call 0
 
@@ -270,7 +270,7 @@ def test_dropped_samples_are_filled_and_counted(monkeypatch: pytest.MonkeyPatch)
             out = dataclasses.replace(out, gamma=g)
         return out
 
-    monkeypatch.setattr(measures, "snapshot", fake)
+    monkeypatch.setattr(measures, "snapshot_of", fake)
     env = gym.make("Flock-Metric-v0")
     obs, _ = env.reset(seed=0)
     rewards, raw = [], []

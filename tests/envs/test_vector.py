@@ -203,35 +203,51 @@ def test_vector_bad_actions_and_arguments() -> None:
 def test_each_vector_step_is_one_simulate_and_one_measurement(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """The batch is simulated and measured as one call on every path, autoreset included."""
+    """The batch is simulated and measured as one call on every path, autoreset included.
+
+    A step without resets is one `simulate_measured` call (frames and measurement
+    in one compiled call); a step with an autoreset one `simulate` of the stepping
+    sub-envs and one `snapshot` of all B.
+    """
     from flock_env import measures, observation
 
-    calls = {"simulate": [], "snapshot": []}
+    calls: dict[str, list[int]] = {"simulate": [], "fused": [], "snapshot": []}
     real_simulate, real_snapshot = observation.simulate, measures.snapshot
+    real_fused = observation.simulate_measured
 
     def simulate(X: np.ndarray, *args: Any, **kwargs: Any) -> Any:
         calls["simulate"].append(len(X))
         return real_simulate(X, *args, **kwargs)
+
+    def fused(X: np.ndarray, *args: Any, **kwargs: Any) -> Any:
+        calls["fused"].append(len(X))
+        return real_fused(X, *args, **kwargs)
 
     def snapshot(X: np.ndarray, *args: Any, **kwargs: Any) -> Any:
         calls["snapshot"].append(len(X))
         return real_snapshot(X, *args, **kwargs)
 
     monkeypatch.setattr(observation, "simulate", simulate)
+    monkeypatch.setattr(observation, "simulate_measured", fused)
     monkeypatch.setattr(measures, "snapshot", snapshot)
     B = 4
     venv = _make_vec("Flock-Metric-v0", B)
     venv.reset(seed=0)
-    assert calls == {"simulate": [], "snapshot": [B]}
+    assert calls == {"simulate": [], "fused": [], "snapshot": [B]}
     A = np.tile(np.float32(CASE3), (B, 1))
     A[0] = CROWDED  # sub-env 0 collides and is autoreset
-    resets = 0
+    resets = plain = 0
     for _ in range(30):
-        calls["simulate"].clear()
-        calls["snapshot"].clear()
+        for v in calls.values():
+            v.clear()
         resetting = venv.unwrapped._autoreset.copy()
         venv.step(A)
-        resets += int(resetting.sum())
-        # One simulate call for the stepping sub-envs, one measurement of all B.
-        assert calls == {"simulate": [B - int(resetting.sum())], "snapshot": [B]}
+        r = int(resetting.sum())
+        resets += r
+        plain += r == 0
+        if r:  # one simulate call for the stepping sub-envs, one measurement of all B
+            assert calls == {"simulate": [B - r], "fused": [], "snapshot": [B]}
+        else:
+            assert calls == {"simulate": [], "fused": [B], "snapshot": []}
+    assert plain >= 1
     assert resets >= 1
