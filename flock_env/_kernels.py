@@ -6,7 +6,7 @@ reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
 vx, vy, vz (structure of arrays), so that the inner loops over agents read
 contiguous memory and compile to SIMD code.
 
-The physics is written once: `_metric_sums_run` + `_metric_update` (metric) and
+The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) and
 `_topological_agent` (topological) update one agent from its neighbours. How
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per two agents.
@@ -320,57 +320,61 @@ _INF_BITS = int(np.array(np.inf).view(np.int64))
 
 
 @njit(inline="always")
-def _metric_update(
-    S: np.ndarray,
-    src: int,
-    J: np.ndarray,
-    b: int,
-    i: int,
-    sums: tuple[float, float, float, float, float, float, float, float],
-    sdx: float,
-    sdy: float,
-    sdz: float,
-    speed: float,
-    eta: float,
-) -> None:
-    """Write agent i of flock b at the next frame into S[1 - src] (metric model).
+def _metric_velocity(W: np.ndarray, w: int, eta: float) -> tuple[float, float, float]:
+    """V_i(l+1) (m per frame) of the agent in column w of the scratch W (metric model).
 
-    sums: `_metric_sums_run` over N_i; (sdx, sdy, sdz): X_j1 - X_i in m where the
-    nearest other j1 is closer than R0, else (0, 0, 0); speed = |V_i| (m per frame).
-    Compiled once, in strict IEEE order (no fastmath), and not inlined into the
-    fastmath loops that call it: its result must not depend on the calling
-    context (drivers, batch sizes), which contraction or reassociation inside
-    the caller could change at the last bit.
+    W rows 0-7: `_metric_sums_run` over N_i (count, sum of X_j - X_i, sum of V_j,
+    sum of |V_j|); rows 8-10: X_j1 - X_i in m where the nearest other j1 is
+    closer than R0, else 0; rows 11-13: V_i; row 14: |V_i|; rows 15-17: J1, J2, J3.
     """
-    cnt, cx, cy, cz, ax, ay, az, spd = sums
+    cnt = W[0, w]
     # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric) = unit(sum_{N_i} (X_j - X_i)),
     # as cnt >= 1 (i is in N_i): no division before the unit().
-    ucx, ucy, ucz = _unit(cx, cy, cz)
+    ucx, ucy, ucz = _unit(W[1, w], W[2, w], W[3, w])
     # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
-    uax, uay, uaz = _unit(ax, ay, az)
+    uax, uay, uaz = _unit(W[4, w], W[5, w], W[6, w])
     # v_S = -unit(X_j1 - X_i) if r_i,j1 < R0, else 0  (eq:VS_metric_mod)
-    usx, usy, usz = _unit(sdx, sdy, sdz)
-    j_c = J[b, i, 0]
-    j_a = J[b, i, 1]
-    j_s = J[b, i, 2]
+    usx, usy, usz = _unit(W[8, w], W[9, w], W[10, w])
+    j_c = W[15, w]
+    j_a = W[16, w]
+    j_s = W[17, w]
     # b = J1 v_C + J2 v_A + J3 v_S;  e = unit(unit(b) + eta unit(V_i))
     ex, ey, ez = _heading(
         j_c * ucx + j_a * uax - j_s * usx,
         j_c * ucy + j_a * uay - j_s * usy,
         j_c * ucz + j_a * uaz - j_s * usz,
-        S[src, 3, b, i],
-        S[src, 4, b, i],
-        S[src, 5, b, i],
-        speed,
+        W[11, w],
+        W[12, w],
+        W[13, w],
+        W[14, w],
         eta,
     )
     # |V_i(l+1)| = mean_{N_i} |V_j(l)|;  X_i(l+1) = X_i(l) + V_i(l+1)
-    _write(S, src, b, i, spd / cnt, ex, ey, ez)
+    s = W[7, w] / cnt
+    return s * ex, s * ey, s * ez
+
+
+@njit(cache=True, error_model="numpy")
+def _metric_velocities(W: np.ndarray, n: int, eta: float) -> None:
+    """`_metric_velocity` of the columns 0..n-1 of W, written into W rows 11-13.
+
+    One loop over independent agents that compiles to SIMD code (square roots and
+    divisions of 4 agents per instruction): it has no branch left, as
+    error_model="numpy" drops the zero-division check of W[7] / cnt (cnt >= 1,
+    i is in N_i). Compiled once, in strict IEEE order (no fastmath), and not
+    inlined into the fastmath loops that call it: its result must not depend on
+    the calling context (drivers, batch sizes).
+    """
+    for w in range(n):
+        vx, vy, vz = _metric_velocity(W, w, eta)
+        W[11, w] = vx
+        W[12, w] = vy
+        W[13, w] = vz
 
 
 @njit(inline="always")
 def _keep(W: np.ndarray, w: int, sums: tuple, sdx: float, sdy: float, sdz: float) -> None:
-    """Column w of the scratch W (11, M): the 8 sums of N_i, then X_j1 - X_i (m)."""
+    """Column w of the scratch W (19, M): the 8 sums of N_i, then X_j1 - X_i (m)."""
     for k in range(8):
         W[k, w] = sums[k]
     W[8, w] = sdx
@@ -392,19 +396,32 @@ def _metric_updates(
     eta: float,
     seq: bool,
 ) -> None:
-    """`_metric_update` of the agents ids[a0..a1-1] from their sums in W[:, a - a0].
+    """Write the agents ids[a0..a1-1] of flock b at the next frame into S[1 - src].
 
-    One tight loop after the neighbour sums of the block (rather than one update
-    after each agent's sums): the updates of different agents are independent
-    chains of square roots and divisions, which the CPU then overlaps. In the
-    sequential scheme blocks have one agent, and each update is written into
-    sp at once for the agents after it.
+    Their sums are in W[0:11, a - a0] (`_keep`). Their own state is gathered into
+    W rows 11-17, the new velocities computed for the whole block by one SIMD
+    loop (`_metric_velocities`) and scattered into S[1 - src] (positions move at
+    the end of the frame, `_move`). In the sequential scheme blocks have one
+    agent, and each update is written into sp at once for the agents after it.
+    The agents' J are read from J[b, i] (J (B, N, 3)).
     """
-    for a in range(a0, a1):
-        i = ids[a]
-        w = a - a0
-        sums = (W[0, w], W[1, w], W[2, w], W[3, w], W[4, w], W[5, w], W[6, w], W[7, w])
-        _metric_update(S, src, J, b, i, sums, W[8, w], W[9, w], W[10, w], sp[b, i], eta)
+    n = a1 - a0
+    for w in range(n):
+        i = ids[a0 + w]
+        W[11, w] = S[src, 3, b, i]
+        W[12, w] = S[src, 4, b, i]
+        W[13, w] = S[src, 5, b, i]
+        W[14, w] = sp[b, i]
+        W[15, w] = J[b, i, 0]
+        W[16, w] = J[b, i, 1]
+        W[17, w] = J[b, i, 2]
+    _metric_velocities(W, n, eta)
+    dst = 1 - src
+    for w in range(n):
+        i = ids[a0 + w]
+        S[dst, 3, b, i] = W[11, w]
+        S[dst, 4, b, i] = W[12, w]
+        S[dst, 5, b, i] = W[13, w]
         if seq:
             sp[b, i] = _speed_now(S, src, b, i)
 
@@ -470,13 +487,18 @@ def _frame_metric_pairs(
     nn_bits = nn.view(np.int64)
     r0_bits = opt[O_R0_BITS]
     blk = 1 if seq else max(hi - lo, 1)
+    # The rows every pass reads, taken once (a view costs a reference count).
+    vx = S[vs, 3, b]
+    vy = S[vs, 4, b]
+    vz = S[vs, 5, b]
+    spb = sp[b]
     for a0 in range(lo, hi, blk):
         a1 = min(a0 + blk, hi)
         for a in range(a0, a1, 2):
             i = ids[a]
             k = ids[a + 1] if a + 1 < a1 else i  # one agent: served twice
             sa, sb = _metric_sums_run(
-                x, y, z, S[vs, 3, b], S[vs, 4, b], S[vs, 5, b], sp[b], 0, N,
+                x, y, z, vx, vy, vz, spb, 0, N,
                 (x[i], y[i], z[i]), (x[k], y[k], z[k]), R * R, ra, rb,
             )  # fmt: skip
             for t in range(2 if k != i else 1):
