@@ -33,6 +33,7 @@ import numpy as np
 
 import flock_env  # noqa: F401  (registers the ids)
 from flock_env.dynamics import simulate
+from flock_env.observation import advance_interval
 
 CASE3 = {3: [0.190, 0.895, 1.0], 4: [0.3, 0.9, 1.0, 0.1]}
 CLOCK: Callable[[], float] = time.perf_counter
@@ -87,8 +88,10 @@ def kernel_rates(
 ) -> tuple[float, float]:
     """(frames only, frames + measurement) in flock-steps/s for the env's own flocks.
 
-    The measurement is the env's own per-step call (`FlockBatch._measure`: the
-    ranks and features that its reward, observation and info need).
+    The measurement is the env's own: `advance_interval` with the ranks and
+    features that its reward, observation and info need, the frames and the
+    measurement in one compiled call (one parallel region), as the env's step
+    runs them.
     """
     env = gym.make_vec(env_id, num_envs=num_flocks, vectorization_mode="vector_entry_point",
                        **kwargs)  # fmt: skip
@@ -99,33 +102,35 @@ def kernel_rates(
     J = np.tile(np.asarray(CASE3[s.n_weights]), (num_flocks, 1))
     if s.per_agent:
         J = np.broadcast_to(J[:, None, :], (num_flocks, p.n_agents, s.n_weights)).copy()
-    everyone = slice(None)
+    measure = {"n_max": s.n_profile, "border": s.border, "n_neighbours": core._n_neighbours,
+               "count_radius": core._count_radius}  # fmt: skip
 
     def block() -> tuple[float, float]:
-        """(time of the frames, time of the measurements) of `steps` steps, timed apart.
+        """(time of the frames, time of frames + measurement) of `steps` steps each.
 
         The flocks fly on from step to step, as in the env (a flock that
-        contracts costs more per frame than its initial state).
+        contracts costs more per frame than its initial state); the two are
+        timed step by step in the same loop, so they see the same load.
         """
-        t_frames = t_measure = 0.0
+        t_frames = t_both = 0.0
+        X, V = core.X.copy(), core.V.copy()
         for _ in range(steps):
             t0 = CLOCK()
-            run = simulate(core.X, core.V, J, p, p.sample_every, r0=r0)
+            simulate(X, V, J, p, p.sample_every, r0=r0)
             t1 = CLOCK()
-            core.X[:], core.V[:] = run.X, run.V
+            iv = advance_interval(X, V, J, p, r0, **measure)  # type: ignore[arg-type]
             t2 = CLOCK()
-            core._measure(everyone)
-            t3 = CLOCK()
+            X, V = iv.X, iv.V
             t_frames += t1 - t0
-            t_measure += t3 - t2
-        return t_frames, t_measure
+            t_both += t2 - t1
+        return t_frames, t_both
 
     block()  # compile and warm up
-    # The least disturbed block (smallest total); frames and measurement are
-    # timed step by step in the same loop, so their ratio sees the same load.
-    f, m = min((block() for _ in range(repeats)), key=sum)
+    times = [block() for _ in range(repeats)]
+    f = min(t[0] for t in times)  # the least disturbed of each
+    m = min(t[1] for t in times)
     n = steps * num_flocks
-    return n / max(f, 1e-9), n / max(f + m, 1e-9)
+    return n / max(f, 1e-9), n / max(m, 1e-9)
 
 
 def main() -> None:

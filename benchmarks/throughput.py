@@ -10,9 +10,11 @@ Run from the repository root:
 It prints three tables:
 1. kernel rates at N = 100 (B = 1, 16, 64) beside the plain-numpy reference frame
    of tests/reference.py, and their ratio;
-2. the under-load ratio: the default thread settings against one numba thread,
-   both with two busy processes on the machine (the benchmark starts them itself
-   and stops them);
+2. the under-load ratio: the default thread settings (with the load rule of
+   `flock_env._threads`) against one numba thread, both with two busy processes
+   on the machine (the benchmark starts them itself and stops them), for the
+   kernel, the batch measurement and an observation interval (frames and
+   measurement in one parallel region);
 3. the cost per frame against N (100 ... 5,000, one flock), the fitted exponent
    and the N = 3,000 / N = 300 ratio (all pairs below `_grid.GRID_MIN_N`, cell
    lists and grid k-NN above);
@@ -33,12 +35,14 @@ import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
-from flock_env import _grid, dynamics
+from flock_env import _grid, _threads, dynamics, measures
+from flock_env.observation import advance_interval
 from flock_env.params import MetricParams, TopologicalParams
 from tests.reference import reference_metric_step, reference_topological_step
 
@@ -155,14 +159,42 @@ def _rates_table(quick: bool, repeats: int) -> None:
     print()
 
 
+def _measure_time(B: int, repeats: int) -> float:
+    """Best time of one `measures.snapshot` (n_max 10, the observation's default) of B flocks."""
+    p = _params("metric", 100)
+    X, V, J, _ = _state(p, B, 0)
+    run = dynamics.simulate(X, V, J, p, 100)  # a flown state, not the initial lattice
+    return _best_time(lambda: measures.snapshot(run.X, run.V, 10, check=False), repeats)
+
+
+def _interval_time(model: str, B: int, intervals: int, repeats: int) -> float:
+    """Best time of `intervals` calls of `advance_interval` (20 frames + the fused measurement)."""
+    p = _params(model, 100)
+    X, V, J, r0 = _state(p, B, 0)
+
+    def run() -> None:
+        x, v = X, V
+        for _ in range(intervals):
+            iv = advance_interval(x, v, J, p, r0, n_max=10)
+            x, v = iv.X, iv.V
+
+    return _best_time(run, repeats)
+
+
 def _under_load_table(quick: bool, repeats: int) -> None:
-    """Default threads vs one thread with two busy processes running."""
+    """Default threads vs one thread with two busy processes running.
+
+    Rows: the kernel alone (`simulate`, 50 frames per call); the measurement alone
+    (`measures.snapshot`, a prange over flocks from 64 flocks); an observation's
+    interval (`advance_interval`: 20 frames and the measurement in one parallel
+    region, as `run_observation` and the reproduce targets run them).
+    """
     threads = numba.get_num_threads()
     print(
         f"2. Under load: two busy processes started; default settings ({threads} numba "
-        "threads, auto driver) vs one thread, B = 64, N = 100"
+        "threads, auto driver, load rule) vs one thread, B = 64, N = 100"
     )
-    header = f"{'model':<12}{'default fr/s':>14}{'1 thread fr/s':>15}{'ratio':>8}"
+    header = f"{'what':<28}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}"
     print(header)
     print("-" * len(header))
     ctx = mp.get_context("spawn")
@@ -175,20 +207,32 @@ def _under_load_table(quick: bool, repeats: int) -> None:
     try:
         time.sleep(1.0)
         frames = 20 if quick else 50
+        intervals = 2 if quick else 5
         rounds = 2 if quick else 3
+        rows: list[tuple[str, Callable[[], float], float]] = []
         for model in MODELS:
             p = _params(model, 100)
+            rows.append((f"{model} kernel fr/s", partial(_package_time, p, 64, frames, repeats),
+                         64 * frames))  # fmt: skip
+        rows.append(("measurement flocks/s", partial(_measure_time, 64, repeats), 64))
+        for model in MODELS:
+            rows.append((f"{model} interval fr/s", partial(_interval_time, model, 64, intervals,
+                         repeats), 64 * 20 * intervals))  # fmt: skip
+        for name, timed, work in rows:
             best = {"default": np.inf, "one": np.inf}
             for _ in range(rounds):  # interleaved, so both see the same load
-                best["default"] = min(best["default"], _package_time(p, 64, frames, repeats))
+                best["default"] = min(best["default"], timed())
                 numba.set_num_threads(1)
                 try:
-                    best["one"] = min(best["one"], _package_time(p, 64, frames, repeats))
+                    best["one"] = min(best["one"], timed())
                 finally:
                     numba.set_num_threads(threads)
-            r_def = 64 * frames / best["default"]
-            r_one = 64 * frames / best["one"]
-            print(f"{model:<12}{r_def:>14,.0f}{r_one:>15,.0f}{r_def / r_one:>8.2f}")
+            r_def, r_one = work / best["default"], work / best["one"]
+            print(f"{name:<28}{r_def:>12,.0f}{r_one:>13,.0f}{r_def / r_one:>8.2f}")
+        print(
+            f"(the load rule saw {_threads.other_load():.1f} runnable tasks of other processes: "
+            f"{_threads.free_cpus()} free CPU(s) of {_threads.usable_cpus()})"
+        )
     finally:
         _CLOCK[0] = clock
         stop.set()

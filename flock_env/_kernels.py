@@ -51,13 +51,12 @@ Interface arrays are float64 and C-contiguous:
 from __future__ import annotations
 
 import math
-import os
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from flock_env import _grid, _measure
+from flock_env import _grid, _measure, _threads
 
 # Sums may be reassociated (so that the loops over j vectorise) and multiply-adds
 # fused; no assumption about NaN or inf is made, so the inf sentinels are safe.
@@ -1442,21 +1441,18 @@ def _cube_roots(k: int) -> np.ndarray:
     return out
 
 
-def usable_cpus() -> int:
-    """CPUs this process may run on (its affinity mask), at least 1."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on Linux
-        return max(1, os.cpu_count() or 1)
+usable_cpus = _threads.usable_cpus
 
 
 def choose_threads(B: int, N: int) -> int:
     """The number of threads "auto" uses.
 
-    numba's setting, at most the usable CPUs, and for the flocks driver at most
-    the number of flocks (an idle thread only waits).
+    numba's setting, at most the CPUs left free by other processes
+    (`flock_env._threads.free_cpus`: the affinity mask minus the other
+    processes' runnable tasks), and for the flocks driver at most the number of
+    flocks (an idle thread only waits).
     """
-    threads = min(numba.get_num_threads(), usable_cpus())
+    threads = min(numba.get_num_threads(), _threads.free_cpus())
     if B >= 2:
         threads = min(threads, B)
     return max(1, threads)

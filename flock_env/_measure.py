@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from flock_env import _grid
+from flock_env import _grid, _threads
 
 EIG_RTOL: float = 1e-10
 """Relative gap below which M's two smallest eigenvalues count as equal (see measures)."""
@@ -623,13 +623,19 @@ Smaller ones are measured on one thread: the measurement costs 5-20% of the
 frames before it, so splitting it gains little on a quiet machine, while with
 other processes on the cores a parallel region waits for its descheduled
 thread (measured at B = 16 under load 11 on 2 cores: 3-4 ms serial against
-12-22 ms with two threads).
+12-22 ms with two threads). The observation driver and the envs measure inside
+the frame kernel's region instead (`_kernels.run`'s measure), where this rule
+does not apply.
 """
 
 
-def _parallel(B: int) -> bool:
-    """A prange over flocks only for large batches (see PARALLEL_MIN_FLOCKS) and >= 2 threads."""
-    return B >= PARALLEL_MIN_FLOCKS and numba.get_num_threads() >= 2
+def _threads_for(B: int) -> int:
+    """Threads of a batch measurement: 1 below PARALLEL_MIN_FLOCKS, else `_threads.region_threads`.
+
+    The same load rule as the frame kernels: no more threads than CPUs left free
+    by other processes (a region waits for its descheduled thread).
+    """
+    return 1 if B < PARALLEL_MIN_FLOCKS else _threads.region_threads(B)
 
 
 class Request(NamedTuple):
@@ -699,11 +705,17 @@ def snapshot(
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip
-    if _parallel(B):
+    threads = _threads_for(B)
+    if threads >= 2:
         # Chunks of one flock handed out dynamically: a thread descheduled by
         # another process delays one flock, not a static half of the batch.
-        with numba.parallel_chunksize(1):
-            _snapshot_parallel(*args)
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            with numba.parallel_chunksize(1):
+                _snapshot_parallel(*args)
+        finally:
+            numba.set_num_threads(before)
     else:
         _snapshot_serial(*args)
     return gamma, axes, dist, idx, count_R, stats

@@ -117,3 +117,27 @@ def test_unknown_search_raises() -> None:
     X, V = initial_state(p, 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="search"):
         simulate(X, V, np.ones((1, 3)), p, 1, search="tree")
+
+
+def test_load_rule_leaves_threads_to_free_cpus(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`_threads`: no more threads than CPUs left free by other processes, at least one."""
+    from flock_env import _kernels, _threads
+
+    monkeypatch.setattr(_threads, "usable_cpus", lambda: 2)
+    monkeypatch.setattr(_threads, "LOAD_AWARE", True)
+    for others, free in ((0.0, 2), (0.4, 2), (1.0, 1), (2.0, 1), (9.0, 1)):
+        monkeypatch.setattr(_threads, "other_load", lambda o=others: o)
+        assert _threads.free_cpus() == free
+        assert _threads.region_threads(64) <= free
+        assert _kernels.choose_threads(64, 100) <= free
+    monkeypatch.setattr(_threads, "LOAD_AWARE", False)
+    assert _threads.free_cpus() == 2  # the other processes ignored
+
+
+def test_load_probe_counts_other_processes_only() -> None:
+    """The sampled load of other processes is a finite number >= 0 (0 without /proc)."""
+    from flock_env import _threads
+
+    load = _threads.other_load()
+    assert np.isfinite(load) and load >= 0.0
+    assert _threads._own_running() >= 1  # the thread asking is running
