@@ -185,14 +185,15 @@ def _under_load_table(quick: bool, repeats: int) -> None:
     """Default threads vs one thread with two busy processes running.
 
     Rows: the kernel alone (`simulate`, 50 frames per call); the measurement alone
-    (`measures.snapshot`, a prange over flocks from 64 flocks); an observation's
-    interval (`advance_interval`: 20 frames and the measurement in one parallel
-    region, as `run_observation` and the reproduce targets run them).
+    (`measures.snapshot`, a prange over flocks from 64 flocks); one vector-env
+    step's frames (B = 16, 20 frames: a short call); an observation's interval
+    (`advance_interval`: 20 frames and the measurement in one parallel region,
+    as `run_observation` and the reproduce targets run them).
     """
     threads = numba.get_num_threads()
     print(
         f"2. Under load: two busy processes started; default settings ({threads} numba "
-        "threads, auto driver, load rule) vs one thread, B = 64, N = 100"
+        "threads, auto driver, load rule) vs one thread, B = 64 (one row 16), N = 100"
     )
     header = f"{'what':<28}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}"
     print(header)
@@ -215,6 +216,9 @@ def _under_load_table(quick: bool, repeats: int) -> None:
             rows.append((f"{model} kernel fr/s", partial(_package_time, p, 64, frames, repeats),
                          64 * frames))  # fmt: skip
         rows.append(("measurement flocks/s", partial(_measure_time, 64, repeats), 64))
+        p = _params("metric", 100)  # a vector env's step: short, so one thread under load
+        rows.append(("metric B=16 x 20 frames fr/s", partial(_package_time, p, 16, 20, repeats),
+                     16 * 20))  # fmt: skip
         for model in MODELS:
             rows.append((f"{model} interval fr/s", partial(_interval_time, model, 64, intervals,
                          repeats), 64 * 20 * intervals))  # fmt: skip

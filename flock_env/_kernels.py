@@ -1444,18 +1444,26 @@ def _cube_roots(k: int) -> np.ndarray:
 usable_cpus = _threads.usable_cpus
 
 
-def choose_threads(B: int, N: int) -> int:
+#: One-thread cost per agent pair and frame (s), for the load rule's estimate of a
+#: call's work (measured: metric N = 100 about 13 us per flock-frame on one thread;
+#: topological about 2.5x; the grid caps the pairs at about GRID_MIN_N per agent).
+PAIR_COST_S = {0: 1.3e-9, 1: 3.2e-9}
+
+
+def region_work(model: int, B: int, N: int, n_frames: int) -> float:
+    """Estimated one-thread time (s) of n_frames frames of B flocks of N agents."""
+    return PAIR_COST_S[model] * B * max(n_frames, 1) * N * min(N, _grid.GRID_MIN_N)
+
+
+def choose_threads(B: int, N: int, work_s: float = 0.0) -> int:
     """The number of threads "auto" uses.
 
-    numba's setting, at most the CPUs left free by other processes
-    (`flock_env._threads.free_cpus`: the affinity mask minus the other
-    processes' runnable tasks), and for the flocks driver at most the number of
-    flocks (an idle thread only waits).
+    numba's setting, at most the number of flocks (an idle thread only waits),
+    and the load rule of `flock_env._threads` for a call of estimated one-thread
+    work work_s (s): all usable CPUs for a long call, else at most the CPUs left
+    free by other processes.
     """
-    threads = min(numba.get_num_threads(), _threads.free_cpus())
-    if B >= 2:
-        threads = min(threads, B)
-    return max(1, threads)
+    return _threads.region_threads(max(B, 1), work_s)
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
@@ -1526,7 +1534,10 @@ def run(
             ids = np.zeros((1, 1, N), dtype=np.int64)
             cnt = np.zeros((1, 1), dtype=np.int64)
     grid = use_grid == 1 or (use_grid < 0 and N >= _grid.GRID_MIN_N)
-    threads = choose_threads(B, N)
+    work = region_work(model, B, N, n_frames)
+    if measure is not None:
+        work += B * N * _measure.MEASURE_COST_S
+    threads = choose_threads(B, N, work)
     if driver == "auto":
         driver = choose_driver(B, N, threads)
     if driver not in DRIVERS:

@@ -629,13 +629,20 @@ does not apply.
 """
 
 
-def _threads_for(B: int) -> int:
+MEASURE_COST_S: float = 5e-7
+"""One-thread cost (s) of a snapshot per agent at N = 100 (about 50 us a flock), for the
+load rule's estimate of a region's work (`flock_env._threads`)."""
+
+
+def _threads_for(B: int, N: int) -> int:
     """Threads of a batch measurement: 1 below PARALLEL_MIN_FLOCKS, else `_threads.region_threads`.
 
-    The same load rule as the frame kernels: no more threads than CPUs left free
-    by other processes (a region waits for its descheduled thread).
+    The same load rule as the frame kernels: a short region uses no more threads
+    than CPUs left free by other processes (it waits for a descheduled thread).
     """
-    return 1 if B < PARALLEL_MIN_FLOCKS else _threads.region_threads(B)
+    if B < PARALLEL_MIN_FLOCKS:
+        return 1
+    return _threads.region_threads(B, B * N * MEASURE_COST_S)
 
 
 class Request(NamedTuple):
@@ -705,7 +712,7 @@ def snapshot(
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip
-    threads = _threads_for(B)
+    threads = _threads_for(B, N)
     if threads >= 2:
         # Chunks of one flock handed out dynamically: a thread descheduled by
         # another process delays one flock, not a static half of the batch.

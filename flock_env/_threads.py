@@ -3,21 +3,27 @@
 A parallel region of numba (a prange over flocks) ends when its last thread
 is done. On a machine whose CPUs are all taken by other processes, one of our
 threads is descheduled for a scheduler time slice (milliseconds) at a time,
-and every region waits for it: measured on this project's 2-core machine under
-load 9-10, a 20-frame call of 16 metric flocks ran at 14-17k flock-frames/s on
-two threads against 62-67k on one (docs/PERFORMANCE.md). So a region uses at most
-as many threads as there are CPUs left free by the other processes:
+and a region waits for it. For a short region this wait is most of its time;
+a long one still gains from the second thread. Measured on this project's
+2-core machine under load 9-12 (docs/PERFORMANCE.md): a 20-frame call of 16
+metric flocks (~5 ms of work) ran at 14-17k flock-frames/s on two threads
+against 62-67k on one, a batch measurement of 64 flocks (~3 ms) at 0.63x one
+thread; but 50-frame calls of 64 flocks (~45 ms) at 1.4-1.5x, and
+observation intervals of 64 flocks (20 frames and the measurement, ~20 ms)
+at 1.2-1.6x. The rule:
 
     free = usable CPUs - (runnable tasks of other processes)
-    threads <= max(1, round(free))
+    threads <= all usable CPUs           if the region's estimated work >= LONG_REGION_S
+    threads <= max(1, round(free))       otherwise
 
 "Runnable tasks of other processes" is sampled from /proc/loadavg (the running
 count of the whole machine) minus this process's own running threads
 (/proc/self/task/*/stat), at most every SAMPLE_EVERY_S seconds, and smoothed
 over the last few samples (SMOOTHING), so that one busy moment does not
-switch the threads. Where /proc is not readable (not Linux) the count is 0:
-the thread count is then the CPUs alone. The choice never changes results:
-every driver and thread count gives bit-identical output (`_kernels`).
+switch the threads. Where /proc is not readable (not Linux) the count is 0.
+The estimated work is the one-thread time of the region (the callers' cost
+models, `_kernels.region_work`, `_measure.MEASURE_COST_S`). The choice never
+changes results: every driver and thread count gives bit-identical output.
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ import numba
 SAMPLE_EVERY_S: float = 0.5
 #: Weight of a new sample in the smoothed load (an exponential moving average).
 SMOOTHING: float = 0.5
+#: Regions of at least this much one-thread work (s) use every usable CPU even under load.
+LONG_REGION_S: float = 0.010
 #: False: ignore the other processes (threads from the CPUs alone), e.g. to time
 #: two threads on a loaded machine (benchmarks/throughput.py does).
 LOAD_AWARE: bool = True
@@ -90,6 +98,11 @@ def free_cpus() -> int:
     return max(1, round(usable_cpus() - other_load()))
 
 
-def region_threads(B: int) -> int:
-    """Threads for a prange over B flocks: numba's setting, the free CPUs, at most B."""
-    return max(1, min(numba.get_num_threads(), free_cpus(), max(B, 1)))
+def region_threads(B: int, work_s: float) -> int:
+    """Threads for a prange over B flocks of estimated one-thread work work_s (s).
+
+    numba's setting, at most B, and unless the region is long (work_s >=
+    LONG_REGION_S) at most the CPUs left free by other processes (`free_cpus`).
+    """
+    cap = usable_cpus() if work_s >= LONG_REGION_S else free_cpus()
+    return max(1, min(numba.get_num_threads(), cap, max(B, 1)))

@@ -125,11 +125,17 @@ def test_load_rule_leaves_threads_to_free_cpus(monkeypatch: pytest.MonkeyPatch) 
 
     monkeypatch.setattr(_threads, "usable_cpus", lambda: 2)
     monkeypatch.setattr(_threads, "LOAD_AWARE", True)
+    monkeypatch.setattr(_threads.numba, "get_num_threads", lambda: 2)
+    long = _threads.LONG_REGION_S
     for others, free in ((0.0, 2), (0.4, 2), (1.0, 1), (2.0, 1), (9.0, 1)):
         monkeypatch.setattr(_threads, "other_load", lambda o=others: o)
         assert _threads.free_cpus() == free
-        assert _threads.region_threads(64) <= free
-        assert _kernels.choose_threads(64, 100) <= free
+        assert _threads.region_threads(64, 0.1 * long) == free  # short: the free CPUs
+        assert _kernels.choose_threads(64, 100, 0.1 * long) == free
+        assert _threads.region_threads(64, long) == 2  # long: every usable CPU
+        assert _threads.region_threads(1, long) == 1  # never more threads than flocks
+    # The kernels' estimate: an env step of 16 flocks is short, an interval of 64 long.
+    assert _kernels.region_work(0, 16, 100, 20) < long <= _kernels.region_work(0, 64, 100, 20)
     monkeypatch.setattr(_threads, "LOAD_AWARE", False)
     assert _threads.free_cpus() == 2  # the other processes ignored
 
