@@ -5,12 +5,11 @@ is done. On a machine whose CPUs are all taken by other processes, one of our
 threads is descheduled for a scheduler time slice (milliseconds) at a time,
 and a region waits for it. For a short region this wait is most of its time;
 a long one still gains from the second thread. Measured on this project's
-2-core machine under load 9-12 (docs/PERFORMANCE.md): a 20-frame call of 16
-metric flocks (~5 ms of work) ran at 14-17k flock-frames/s on two threads
-against 62-67k on one, a batch measurement of 64 flocks (~3 ms) at 0.63x one
-thread; but 50-frame calls of 64 flocks (~45 ms) at 1.4-1.5x, and
-observation intervals of 64 flocks (20 frames and the measurement, ~20 ms)
-at 1.2-1.6x. The rule:
+2-core machine under load 9-12 (docs/PERFORMANCE.md), wall clock: a 20-frame
+call of 16 metric flocks (~4 ms of work) ran at 0.90-0.92x the rate of one
+thread on two, a batch measurement of 64 flocks (~3 ms) at 0.63x; 50-frame
+calls of 64 flocks (~40 ms) at 1.4-1.5x, and observation intervals of 64
+flocks (20 frames and the measurement, ~20 ms) at 1.2-1.6x. The rule:
 
     free = usable CPUs - (runnable tasks of other processes)
     threads <= all usable CPUs           if the region's estimated work >= LONG_REGION_S

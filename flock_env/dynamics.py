@@ -239,12 +239,12 @@ def _check_state(X: npt.ArrayLike, V: npt.ArrayLike) -> tuple[Array, Array]:
 def _check_weights(J: npt.ArrayLike, B: int, N: int, K: int) -> Array:
     """J as a contiguous (B, N, K) array; (B, K) is shared by all agents."""
     Ja = np.asarray(J, dtype=np.float64)
+    if Ja.shape != (B, K) and Ja.shape != (B, N, K):
+        raise ValueError(f"J must have shape ({B}, {K}) or ({B}, {N}, {K}), got {Ja.shape}")
+    if not np.all(np.isfinite(Ja)):  # before broadcasting: B K values, not B N K
+        raise ValueError("J must be finite (no NaN or inf)")
     if Ja.shape == (B, K):
         Ja = np.broadcast_to(Ja[:, None, :], (B, N, K))
-    elif Ja.shape != (B, N, K):
-        raise ValueError(f"J must have shape ({B}, {K}) or ({B}, {N}, {K}), got {Ja.shape}")
-    if not np.all(np.isfinite(Ja)):
-        raise ValueError("J must be finite (no NaN or inf)")
     return np.ascontiguousarray(Ja)
 
 
