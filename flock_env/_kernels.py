@@ -1463,7 +1463,8 @@ def choose_threads(B: int, N: int, work_s: float = 0.0) -> int:
     work work_s (s): all usable CPUs for a long call, else at most the CPUs left
     free by other processes.
     """
-    return _threads.region_threads(max(B, 1), work_s)
+    # One flock is not capped: the "agents" driver splits it over the threads.
+    return _threads.region_threads(B if B >= 2 else numba.get_num_threads(), work_s)
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
@@ -1537,9 +1538,11 @@ def run(
     work = region_work(model, B, N, n_frames)
     if measure is not None:
         work += B * N * _measure.MEASURE_COST_S
-    threads = choose_threads(B, N, work)
     if driver == "auto":
+        threads = choose_threads(B, N, work)
         driver = choose_driver(B, N, threads)
+    else:  # a driver asked for by name: the CPUs, not the load rule
+        threads = choose_threads(B, N, _threads.LONG_REGION_S)
     if driver not in DRIVERS:
         raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
     S = np.empty((2, 6, B, N))

@@ -176,10 +176,15 @@ def test_small_flocks_observe_with_the_default_n_max(n_agents: int) -> None:
 @pytest.mark.parametrize("model", ["metric", "topological"])
 @pytest.mark.parametrize("border", ["none", "sphere", "sphere_only"])
 @pytest.mark.parametrize("B", [1, 5])
-def test_measured_in_the_kernel_equals_measured_after(model: str, border: str, B: int) -> None:
+def test_measured_in_the_kernel_equals_measured_after(
+    model: str, border: str, B: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """advance_interval measures inside the frame kernel (`simulate_measured`): the
     same state and the same measurement, bit for bit, as `simulate` followed by
     `measures.snapshot`, serial (B = 1) and parallel, with per-agent outputs."""
+    from flock_env import _threads
+
+    monkeypatch.setattr(_threads, "LOAD_AWARE", False)  # B = 5: two threads, whatever the load
     p = (MetricParams if model == "metric" else TopologicalParams)(n_agents=30, **SHORT)
     state = initial_state(p, B, np.random.default_rng(11))
     X, V = state[0], state[1]
