@@ -6,7 +6,7 @@ reads S[f % 2] and writes S[1 - f % 2]) of the six coordinate rows x, y, z,
 vx, vy, vz (structure of arrays), so that the inner loops over agents read
 contiguous memory and compile to SIMD code.
 
-The physics is written once: `_metric_sums_run` + `_metric_update` (metric) and
+The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) and
 `_topological_agent` (topological) update one agent from its neighbours. How
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per two agents.
@@ -51,13 +51,12 @@ Interface arrays are float64 and C-contiguous:
 from __future__ import annotations
 
 import math
-import os
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from flock_env import _grid
+from flock_env import _grid, _measure, _threads
 
 # Sums may be reassociated (so that the loops over j vectorise) and multiply-adds
 # fused; no assumption about NaN or inf is made, so the inf sentinels are safe.
@@ -320,57 +319,61 @@ _INF_BITS = int(np.array(np.inf).view(np.int64))
 
 
 @njit(inline="always")
-def _metric_update(
-    S: np.ndarray,
-    src: int,
-    J: np.ndarray,
-    b: int,
-    i: int,
-    sums: tuple[float, float, float, float, float, float, float, float],
-    sdx: float,
-    sdy: float,
-    sdz: float,
-    speed: float,
-    eta: float,
-) -> None:
-    """Write agent i of flock b at the next frame into S[1 - src] (metric model).
+def _metric_velocity(W: np.ndarray, w: int, eta: float) -> tuple[float, float, float]:
+    """V_i(l+1) (m per frame) of the agent in column w of the scratch W (metric model).
 
-    sums: `_metric_sums_run` over N_i; (sdx, sdy, sdz): X_j1 - X_i in m where the
-    nearest other j1 is closer than R0, else (0, 0, 0); speed = |V_i| (m per frame).
-    Compiled once, in strict IEEE order (no fastmath), and not inlined into the
-    fastmath loops that call it: its result must not depend on the calling
-    context (drivers, batch sizes), which contraction or reassociation inside
-    the caller could change at the last bit.
+    W rows 0-7: `_metric_sums_run` over N_i (count, sum of X_j - X_i, sum of V_j,
+    sum of |V_j|); rows 8-10: X_j1 - X_i in m where the nearest other j1 is
+    closer than R0, else 0; rows 11-13: V_i; row 14: |V_i|; rows 15-17: J1, J2, J3.
     """
-    cnt, cx, cy, cz, ax, ay, az, spd = sums
+    cnt = W[0, w]
     # v_C = unit(mean_{N_i} X_j - X_i)  (eq:VC_metric) = unit(sum_{N_i} (X_j - X_i)),
     # as cnt >= 1 (i is in N_i): no division before the unit().
-    ucx, ucy, ucz = _unit(cx, cy, cz)
+    ucx, ucy, ucz = _unit(W[1, w], W[2, w], W[3, w])
     # v_A = unit(sum_{N_i} V_j)  (eq:VA_metric)
-    uax, uay, uaz = _unit(ax, ay, az)
+    uax, uay, uaz = _unit(W[4, w], W[5, w], W[6, w])
     # v_S = -unit(X_j1 - X_i) if r_i,j1 < R0, else 0  (eq:VS_metric_mod)
-    usx, usy, usz = _unit(sdx, sdy, sdz)
-    j_c = J[b, i, 0]
-    j_a = J[b, i, 1]
-    j_s = J[b, i, 2]
+    usx, usy, usz = _unit(W[8, w], W[9, w], W[10, w])
+    j_c = W[15, w]
+    j_a = W[16, w]
+    j_s = W[17, w]
     # b = J1 v_C + J2 v_A + J3 v_S;  e = unit(unit(b) + eta unit(V_i))
     ex, ey, ez = _heading(
         j_c * ucx + j_a * uax - j_s * usx,
         j_c * ucy + j_a * uay - j_s * usy,
         j_c * ucz + j_a * uaz - j_s * usz,
-        S[src, 3, b, i],
-        S[src, 4, b, i],
-        S[src, 5, b, i],
-        speed,
+        W[11, w],
+        W[12, w],
+        W[13, w],
+        W[14, w],
         eta,
     )
     # |V_i(l+1)| = mean_{N_i} |V_j(l)|;  X_i(l+1) = X_i(l) + V_i(l+1)
-    _write(S, src, b, i, spd / cnt, ex, ey, ez)
+    s = W[7, w] / cnt
+    return s * ex, s * ey, s * ez
+
+
+@njit(cache=True, error_model="numpy")
+def _metric_velocities(W: np.ndarray, n: int, eta: float) -> None:
+    """`_metric_velocity` of the columns 0..n-1 of W, written into W rows 11-13.
+
+    One loop over independent agents that compiles to SIMD code (square roots and
+    divisions of 4 agents per instruction): it has no branch left, as
+    error_model="numpy" drops the zero-division check of W[7] / cnt (cnt >= 1,
+    i is in N_i). Compiled once, in strict IEEE order (no fastmath), and not
+    inlined into the fastmath loops that call it: its result must not depend on
+    the calling context (drivers, batch sizes).
+    """
+    for w in range(n):
+        vx, vy, vz = _metric_velocity(W, w, eta)
+        W[11, w] = vx
+        W[12, w] = vy
+        W[13, w] = vz
 
 
 @njit(inline="always")
 def _keep(W: np.ndarray, w: int, sums: tuple, sdx: float, sdy: float, sdz: float) -> None:
-    """Column w of the scratch W (11, M): the 8 sums of N_i, then X_j1 - X_i (m)."""
+    """Column w of the scratch W (19, M): the 8 sums of N_i, then X_j1 - X_i (m)."""
     for k in range(8):
         W[k, w] = sums[k]
     W[8, w] = sdx
@@ -392,19 +395,32 @@ def _metric_updates(
     eta: float,
     seq: bool,
 ) -> None:
-    """`_metric_update` of the agents ids[a0..a1-1] from their sums in W[:, a - a0].
+    """Write the agents ids[a0..a1-1] of flock b at the next frame into S[1 - src].
 
-    One tight loop after the neighbour sums of the block (rather than one update
-    after each agent's sums): the updates of different agents are independent
-    chains of square roots and divisions, which the CPU then overlaps. In the
-    sequential scheme blocks have one agent, and each update is written into
-    sp at once for the agents after it.
+    Their sums are in W[0:11, a - a0] (`_keep`). Their own state is gathered into
+    W rows 11-17, the new velocities computed for the whole block by one SIMD
+    loop (`_metric_velocities`) and scattered into S[1 - src] (positions move at
+    the end of the frame, `_move`). In the sequential scheme blocks have one
+    agent, and each update is written into sp at once for the agents after it.
+    The agents' J are read from J[b, i] (J (B, N, 3)).
     """
-    for a in range(a0, a1):
-        i = ids[a]
-        w = a - a0
-        sums = (W[0, w], W[1, w], W[2, w], W[3, w], W[4, w], W[5, w], W[6, w], W[7, w])
-        _metric_update(S, src, J, b, i, sums, W[8, w], W[9, w], W[10, w], sp[b, i], eta)
+    n = a1 - a0
+    for w in range(n):
+        i = ids[a0 + w]
+        W[11, w] = S[src, 3, b, i]
+        W[12, w] = S[src, 4, b, i]
+        W[13, w] = S[src, 5, b, i]
+        W[14, w] = sp[b, i]
+        W[15, w] = J[b, i, 0]
+        W[16, w] = J[b, i, 1]
+        W[17, w] = J[b, i, 2]
+    _metric_velocities(W, n, eta)
+    dst = 1 - src
+    for w in range(n):
+        i = ids[a0 + w]
+        S[dst, 3, b, i] = W[11, w]
+        S[dst, 4, b, i] = W[12, w]
+        S[dst, 5, b, i] = W[13, w]
         if seq:
             sp[b, i] = _speed_now(S, src, b, i)
 
@@ -470,13 +486,18 @@ def _frame_metric_pairs(
     nn_bits = nn.view(np.int64)
     r0_bits = opt[O_R0_BITS]
     blk = 1 if seq else max(hi - lo, 1)
+    # The rows every pass reads, taken once (a view costs a reference count).
+    vx = S[vs, 3, b]
+    vy = S[vs, 4, b]
+    vz = S[vs, 5, b]
+    spb = sp[b]
     for a0 in range(lo, hi, blk):
         a1 = min(a0 + blk, hi)
         for a in range(a0, a1, 2):
             i = ids[a]
             k = ids[a + 1] if a + 1 < a1 else i  # one agent: served twice
             sa, sb = _metric_sums_run(
-                x, y, z, S[vs, 3, b], S[vs, 4, b], S[vs, 5, b], sp[b], 0, N,
+                x, y, z, vx, vy, vz, spb, 0, N,
                 (x[i], y[i], z[i]), (x[k], y[k], z[k]), R * R, ra, rb,
             )  # fmt: skip
             for t in range(2 if k != i else 1):
@@ -1229,6 +1250,32 @@ def _advance_flock(
         min_nn[b, n_frames - 1] = math.sqrt(m)
 
 
+@njit(cache=True)
+def _output_flock(
+    S: np.ndarray, n_frames: int, b: int, Xo: np.ndarray, Vo: np.ndarray, mq: tuple, mo: tuple
+) -> None:
+    """Copy flock b's final state into Xo[b], Vo[b] (N, 3); with a request, measure it there.
+
+    mq: (orders, border, hull (1, N), n_keep, want_nn, R, use_grid, active) of a
+    `_measure.Request`; mo: the outputs of `_measure.outputs`. The measurement
+    is `_measure._flock`, the one the batch snapshot calls, so its values are
+    the same whether it runs here (in the kernel's parallel region, right after
+    the flock's frames) or in a separate call.
+    """
+    last = n_frames % 2
+    for i in range(S.shape[3]):
+        for c in range(3):
+            Xo[b, i, c] = S[last, c, b, i]
+            Vo[b, i, c] = S[last, 3 + c, b, i]
+    orders, border, hull, n_keep, want_nn, R, use_grid, active = mq
+    if active:
+        gamma, axes, dist, idx, count, stats = mo
+        _measure._flock(
+            Xo[b], Vo[b], orders, border, hull[0], n_keep, want_nn, R, gamma[b], axes[b],
+            dist[b], idx[b], count[b], stats[b], use_grid,
+        )  # fmt: skip
+
+
 @njit(parallel=True, cache=True)
 def _run_by_flock(
     S: np.ndarray,
@@ -1253,6 +1300,10 @@ def _run_by_flock(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "flocks": each thread runs every frame of the flocks it takes."""
     for bb in prange(S.shape[2]):
@@ -1262,6 +1313,7 @@ def _run_by_flock(
             S, J, r0, opt, prm, np.int64(bb), numba.get_thread_id(), n_frames, min_nn, radius,
             sp, com, nn, rows, tops, cbrt, geom, start, order, Q, pos, ids, cnt, gat,
         )  # fmt: skip
+        _output_flock(S, n_frames, np.int64(bb), Xo, Vo, mq, mo)
 
 
 @njit(cache=True)
@@ -1288,6 +1340,10 @@ def _run_serial(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
@@ -1295,6 +1351,7 @@ def _run_serial(
             S, J, r0, opt, prm, b, 0, n_frames, min_nn, radius, sp, com, nn, rows, tops, cbrt,
             geom, start, order, Q, pos, ids, cnt, gat,
         )  # fmt: skip
+        _output_flock(S, n_frames, b, Xo, Vo, mq, mo)
 
 
 #: Agents per work item of the "agents" driver.
@@ -1325,6 +1382,10 @@ def _run_by_agent(
     ids: np.ndarray,
     cnt: np.ndarray,
     gat: np.ndarray,
+    Xo: np.ndarray,
+    Vo: np.ndarray,
+    mq: tuple,
+    mo: tuple,
 ) -> None:
     """Driver "agents": every frame is split over chunks of AGENT_CHUNK updating agents.
 
@@ -1360,6 +1421,8 @@ def _run_by_agent(
         for b in range(B):
             m = _min_nn2(S, last, b, opt, rows, tops, 0, geom, start, order)
             min_nn[b, n_frames - 1] = math.sqrt(m)
+    for b in range(B):
+        _output_flock(S, n_frames, b, Xo, Vo, mq, mo)
 
 
 # ----------------------------------------------------------------------------------
@@ -1378,24 +1441,30 @@ def _cube_roots(k: int) -> np.ndarray:
     return out
 
 
-def usable_cpus() -> int:
-    """CPUs this process may run on (its affinity mask), at least 1."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on Linux
-        return max(1, os.cpu_count() or 1)
+usable_cpus = _threads.usable_cpus
 
 
-def choose_threads(B: int, N: int) -> int:
+#: One-thread cost per agent pair and frame (s), for the load rule's estimate of a
+#: call's work (measured: metric N = 100 about 13 us per flock-frame on one thread;
+#: topological about 2.5x; the grid caps the pairs at about GRID_MIN_N per agent).
+PAIR_COST_S = {0: 1.3e-9, 1: 3.2e-9}
+
+
+def region_work(model: int, B: int, N: int, n_frames: int) -> float:
+    """Estimated one-thread time (s) of n_frames frames of B flocks of N agents."""
+    return PAIR_COST_S[model] * B * max(n_frames, 1) * N * min(N, _grid.GRID_MIN_N)
+
+
+def choose_threads(B: int, N: int, work_s: float = 0.0) -> int:
     """The number of threads "auto" uses.
 
-    numba's setting, at most the usable CPUs, and for the flocks driver at most
-    the number of flocks (an idle thread only waits).
+    numba's setting, at most the number of flocks (an idle thread only waits),
+    and the load rule of `flock_env._threads` for a call of estimated one-thread
+    work work_s (s): all usable CPUs for a long call, else at most the CPUs left
+    free by other processes.
     """
-    threads = min(numba.get_num_threads(), usable_cpus())
-    if B >= 2:
-        threads = min(threads, B)
-    return max(1, threads)
+    # One flock is not capped: the "agents" driver splits it over the threads.
+    return _threads.region_threads(B if B >= 2 else numba.get_num_threads(), work_s)
 
 
 def choose_driver(B: int, N: int, threads: int) -> str:
@@ -1429,7 +1498,8 @@ def run(
     use_grid: int = -1,
     plan: tuple[np.ndarray, np.ndarray] | None = None,
     sequential: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    measure: _measure.Request | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple | None]:
     """Advance model 0 (metric) or 1 (topological) by n_frames frames.
 
     use_grid: 1 cell lists, 0 all pairs, -1 (default) cell lists from
@@ -1441,8 +1511,15 @@ def run(
     sequential: the agents of a frame update one after another, each reading the
         velocities (and speeds) as the earlier ones left them; positions move at the
         end of the frame. False: all read the previous frame's state.
+    measure: a snapshot of the final state (`_measure.Request`, not hanisch),
+        taken by the thread that ran the flock's frames right after them, in the
+        same parallel region: one parallel region per interval instead of two,
+        which matters when other processes deschedule a thread (docs/MODEL.md,
+        "Kernels"). None: no measurement.
 
-    Returns (X, V, min_nn (B, n_frames), radius (B, n_frames)).
+    Returns (X, V, min_nn (B, n_frames), radius (B, n_frames), measured): measured
+    is the outputs of `_measure.snapshot` (gamma, axes, dist, idx, count_R, stats),
+    or None without a request.
     """
     B, N, _ = X.shape
     if plan is None:
@@ -1458,9 +1535,14 @@ def run(
             ids = np.zeros((1, 1, N), dtype=np.int64)
             cnt = np.zeros((1, 1), dtype=np.int64)
     grid = use_grid == 1 or (use_grid < 0 and N >= _grid.GRID_MIN_N)
-    threads = choose_threads(B, N)
+    work = region_work(model, B, N, n_frames)
+    if measure is not None:
+        work += B * N * _measure.MEASURE_COST_S
     if driver == "auto":
+        threads = choose_threads(B, N, work)
         driver = choose_driver(B, N, threads)
+    else:  # a driver asked for by name: the CPUs, not the load rule
+        threads = choose_threads(B, N, _threads.LONG_REGION_S)
     if driver not in DRIVERS:
         raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
     S = np.empty((2, 6, B, N))
@@ -1495,14 +1577,27 @@ def run(
         np.empty((Bg, Ng), dtype=np.int64), np.empty((Bg, 7, Ng)),
         np.empty((Bg, Ng), dtype=np.int64), ids, cnt, np.empty((slots, 19, N)),
     )  # fmt: skip
+    X_out = np.empty((B, N, 3))
+    V_out = np.empty((B, N, 3))
+    if measure is None:  # arrays of the same types: one compiled version of each driver
+        mq = (_NO_ORDERS, 0, np.zeros((1, N)), 0, False, 0.0, -1, False)
+        mo = _measure.outputs(1, N, 0, 0)
+    else:
+        if measure.border == _measure.BORDER_CODES["hanisch"]:
+            raise ValueError("the hanisch border cannot be measured inside the kernel")
+        mq = (np.ascontiguousarray(measure.orders, dtype=np.int64), int(measure.border),
+              np.zeros((1, N)), int(measure.n_keep), bool(measure.want_nn), float(measure.R),
+              int(measure.use_grid), True)  # fmt: skip
+        mo = _measure.outputs(B, N, mq[0].shape[0], mq[3])
+    args = (*args, X_out, V_out, mq, mo)
     if driver == "serial":
         _run_serial(*args)
     else:
         _run_parallel(_run_by_flock if driver == "flocks" else _run_by_agent, args, threads)
-    last = S[n_frames % 2]
-    X_out = np.ascontiguousarray(np.moveaxis(last[:3], 0, 2))
-    V_out = np.ascontiguousarray(np.moveaxis(last[3:], 0, 2))
-    return X_out, V_out, min_nn, radius
+    return X_out, V_out, min_nn, radius, (None if measure is None else mo)
+
+
+_NO_ORDERS = np.zeros(0, dtype=np.int64)
 
 
 #: Work items a thread takes at a time in the parallel drivers (dynamic schedule).

@@ -24,12 +24,13 @@ neighbour (fewer than k candidates) is marked by index -1 and distance inf.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from flock_env import _grid
+from flock_env import _grid, _threads
 
 EIG_RTOL: float = 1e-10
 """Relative gap below which M's two smallest eigenvalues count as equal (see measures)."""
@@ -622,13 +623,56 @@ Smaller ones are measured on one thread: the measurement costs 5-20% of the
 frames before it, so splitting it gains little on a quiet machine, while with
 other processes on the cores a parallel region waits for its descheduled
 thread (measured at B = 16 under load 11 on 2 cores: 3-4 ms serial against
-12-22 ms with two threads).
+12-22 ms with two threads). The observation driver and the envs measure inside
+the frame kernel's region instead (`_kernels.run`'s measure), where this rule
+does not apply.
 """
 
 
-def _parallel(B: int) -> bool:
-    """A prange over flocks only for large batches (see PARALLEL_MIN_FLOCKS) and >= 2 threads."""
-    return B >= PARALLEL_MIN_FLOCKS and numba.get_num_threads() >= 2
+MEASURE_COST_S: float = 5e-7
+"""One-thread cost (s) of a snapshot per agent at N = 100 (about 50 us a flock), for the
+load rule's estimate of a region's work (`flock_env._threads`)."""
+
+
+def _threads_for(B: int, N: int) -> int:
+    """Threads of a batch measurement: 1 below PARALLEL_MIN_FLOCKS, else `_threads.region_threads`.
+
+    The same load rule as the frame kernels: a short region uses no more threads
+    than CPUs left free by other processes (it waits for a descheduled thread).
+    """
+    if B < PARALLEL_MIN_FLOCKS:
+        return 1
+    return _threads.region_threads(B, B * N * MEASURE_COST_S)
+
+
+class Request(NamedTuple):
+    """The checked arguments of a snapshot measured inside the frame kernel (`_kernels.run`).
+
+    orders (m,) int64 ranks of gamma_t(n); border a BORDER_CODES value other
+    than hanisch (whose hull distances need the final state in numpy first);
+    n_keep, want_nn, R, use_grid as in `snapshot`.
+    """
+
+    orders: np.ndarray
+    border: int
+    n_keep: int
+    want_nn: bool
+    R: float
+    use_grid: int = -1
+
+
+def outputs(
+    B: int, N: int, m: int, n_keep: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The output arrays of a snapshot of B flocks of N agents: see `snapshot`'s Returns."""
+    return (
+        np.empty((B, m)),
+        np.empty((B, m, 3)),
+        np.empty((B, N, n_keep)),
+        np.empty((B, N, n_keep), dtype=np.int64),
+        np.zeros((B, N), dtype=np.int64),
+        np.zeros((B, N_STATS)),
+    )
 
 
 def snapshot(
@@ -664,21 +708,21 @@ def snapshot(
         unless want_nn; rows STAT_*).
     """
     B, N, _ = X.shape
-    m = orders.shape[0]
-    gamma = np.empty((B, m))
-    axes = np.empty((B, m, 3))
-    dist = np.empty((B, N, n_keep))
-    idx = np.empty((B, N, n_keep), dtype=np.int64)
-    count_R = np.zeros((B, N), dtype=np.int64)
-    stats = np.zeros((B, N_STATS))
+    gamma, axes, dist, idx, count_R, stats = outputs(B, N, orders.shape[0], n_keep)
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip
-    if _parallel(B):
+    threads = _threads_for(B, N)
+    if threads >= 2:
         # Chunks of one flock handed out dynamically: a thread descheduled by
         # another process delays one flock, not a static half of the batch.
-        with numba.parallel_chunksize(1):
-            _snapshot_parallel(*args)
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            with numba.parallel_chunksize(1):
+                _snapshot_parallel(*args)
+        finally:
+            numba.set_num_threads(before)
     else:
         _snapshot_serial(*args)
     return gamma, axes, dist, idx, count_R, stats

@@ -117,3 +117,33 @@ def test_unknown_search_raises() -> None:
     X, V = initial_state(p, 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="search"):
         simulate(X, V, np.ones((1, 3)), p, 1, search="tree")
+
+
+def test_load_rule_leaves_threads_to_free_cpus(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`_threads`: no more threads than CPUs left free by other processes, at least one."""
+    from flock_env import _kernels, _threads
+
+    monkeypatch.setattr(_threads, "usable_cpus", lambda: 2)
+    monkeypatch.setattr(_threads, "LOAD_AWARE", True)
+    monkeypatch.setattr(_threads.numba, "get_num_threads", lambda: 2)
+    long = _threads.LONG_REGION_S
+    for others, free in ((0.0, 2), (0.4, 2), (1.0, 1), (2.0, 1), (9.0, 1)):
+        monkeypatch.setattr(_threads, "other_load", lambda o=others: o)
+        assert _threads.free_cpus() == free
+        assert _threads.region_threads(64, 0.1 * long) == free  # short: the free CPUs
+        assert _kernels.choose_threads(64, 100, 0.1 * long) == free
+        assert _threads.region_threads(64, long) == 2  # long: every usable CPU
+        assert _threads.region_threads(1, long) == 1  # never more threads than flocks
+    # The kernels' estimate: an env step of 16 flocks is short, an interval of 64 long.
+    assert _kernels.region_work(0, 16, 100, 20) < long <= _kernels.region_work(0, 64, 100, 20)
+    monkeypatch.setattr(_threads, "LOAD_AWARE", False)
+    assert _threads.free_cpus() == 2  # the other processes ignored
+
+
+def test_load_probe_counts_other_processes_only() -> None:
+    """The sampled load of other processes is a finite number >= 0 (0 without /proc)."""
+    from flock_env import _threads
+
+    load = _threads.other_load()
+    assert np.isfinite(load) and load >= 0.0
+    assert _threads._own_running() >= 1  # the thread asking is running
