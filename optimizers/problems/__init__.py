@@ -5,6 +5,8 @@
                                     reading, constant J, d = 4 (thin feasible set)
     make_problem("field-metric")    J_k(theta, phi) on the metric model, 9 harmonic
                                     coefficients x 3 weights, d = 27
+    make_problem("field-metric-axi") its axisymmetric variant J_k(theta): the m = 0
+                                    harmonics only, d = 9 (the symmetric control)
     make_problem("peragent-metric") Flock-Metric-PerAgent-v0: one J^(i) per agent,
                                     d = N x 3 = 300
 
@@ -35,7 +37,8 @@ class Problem:
     Attributes:
         name: Its name (the key of PROBLEMS).
         env_id: The registered env it is built on.
-        env_kwargs: The env overrides that define it.
+        env_kwargs: The objective's keyword arguments that define it (env
+            overrides; for a field problem also its `harmonics`).
         kind: "weights" (FlockObjective) or "field" (FieldObjective).
         description: What a candidate is.
         difficulty: What is known of its difficulty (docs/COMPARISON.md).
@@ -87,6 +90,20 @@ PROBLEMS: dict[str, Problem] = {
             difficulty=(
                 "very hard from scratch: 3 of 850 evaluations feasible at 400 episodes; "
                 "from J*, CMA-ES gains held-out gamma(1) +0.02-0.03 but breaks up more (4,000 ep.)"
+            ),
+        ),
+        Problem(
+            "field-metric-axi",
+            "Flock-Metric-v0",
+            {"harmonics": "axisymmetric"},
+            kind="field",
+            description=(
+                "J_k(theta) = squash(a_00,k + a_10,k Y_10 + a_20,k Y_20): the field problem "
+                "without the azimuth phi (m = 0 harmonics only); d = 9"
+            ),
+            difficulty=(
+                "the symmetric control of field-metric (issue 16, item 3); its "
+                "difficulty from scratch was not measured"
             ),
         ),
         Problem(

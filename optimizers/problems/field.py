@@ -13,29 +13,73 @@ changes by several units across the flock, i.e. J_k spans most of (0, 1)
 between front and back: the box contains strongly heterogeneous flocks,
 and the constant-J problem is the plane a_lm = 0 (l >= 1) through its centre.
 
+The axisymmetric variant (`harmonics="axisymmetric"`, problem
+"field-metric-axi") keeps only the m = 0 harmonics Y_00, Y_10, Y_20: the
+weights depend on the polar angle theta from the heading alone, not on the
+azimuth phi about it (d = 3 K). It is the symmetric control of issue 16,
+item 3: the model has no preferred side about the heading, so a field that
+needs phi to pay would be suspect. A candidate is then the flattened (3, K)
+matrix of those rows; `coefficients` gives the full (9, K) field.
+
 Everything else (trials, seeds, fitness, feasibility, the callable and its
-constraint convention) is `optimizers.objective.FlockObjective`'s: the class
-only replaces the batched simulation.
+constraint convention, the batching of candidates x trials) is
+`optimizers.objective.FlockObjective`'s: the class only maps candidates to
+full coefficients and hands the batch to `FieldBackend`, whose task's J are
+field coefficients.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from flock_env.field import N_COEFFS, constant_coefficients, run_field_observation
-from optimizers.evaluation.backends import BatchOutcome
+from optimizers.evaluation.backends import BatchOutcome, BatchTask
 from optimizers.objective import FlockObjective
 
-__all__ = ["A0", "A1", "FieldObjective"]
+__all__ = ["A0", "A1", "HARMONICS", "FieldBackend", "FieldObjective", "axisymmetric_part"]
 
 #: Half-width of the box of the constant coefficients a_00,k.
 A0 = 4.0
 #: Half-width of the box of the l >= 1 coefficients.
 A1 = 2.0
+#: Rows (l^2 + l + m) of the harmonics a candidate holds: all 9, or m = 0 only.
+HARMONICS: dict[str, tuple[int, ...]] = {
+    "all": tuple(range(N_COEFFS)),
+    "axisymmetric": (0, 2, 6),  # Y_00, Y_10, Y_20
+}
+
+
+def axisymmetric_part(x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """A full field candidate (9 K,) with its m != 0 coefficients set to 0 (same shape)."""
+    a = np.asarray(x, dtype=np.float64).reshape(N_COEFFS, -1).copy()
+    drop = [r for r in range(N_COEFFS) if r not in HARMONICS["axisymmetric"]]
+    a[drop] = 0.0
+    return a.reshape(-1)
+
+
+class FieldBackend:
+    """In-process backend of field tasks: task.J holds coefficients (B, 9, K), not weights."""
+
+    name = "field"
+
+    def run(self, task: BatchTask) -> BatchOutcome:
+        """Simulate every flock of the task under its own field (`run_field_observation`)."""
+        obs = run_field_observation(
+            task.params, task.J, task.state, n_max=task.n_max, border=task.border
+        )
+        keep = {"X", "V"} if task.keep_state else set()
+        return BatchOutcome(**{
+            f.name: getattr(obs, f.name)
+            for f in dataclasses.fields(BatchOutcome)
+            if f.name in keep or f.default is dataclasses.MISSING
+        })  # fmt: skip
+
+    def close(self) -> None:
+        """Nothing to release."""
 
 
 class FieldObjective(FlockObjective):
@@ -49,11 +93,13 @@ class FieldObjective(FlockObjective):
         border: Border method of gamma (None: the env's).
         a0, a1: Half-widths of the box of the constant and of the l >= 1
             coefficients (defaults A0 = 4, A1 = 2).
+        harmonics: "all" (9 harmonics) or "axisymmetric" (m = 0 only, 3).
         **env_kwargs: Overrides of the env's kwargs (as for FlockObjective).
 
     Attributes:
-        dim: 9 K. lower, upper: (9 K,) the box, row-major over (9, K).
-        weight_shape: (9, K), the shape of one candidate's coefficients.
+        dim: R K, R = len(rows). lower, upper: (R K,) the box, row-major over (R, K).
+        rows: The harmonic rows l^2 + l + m a candidate holds.
+        weight_shape: (R, K), the shape of one candidate's coefficients.
     """
 
     def __init__(
@@ -65,77 +111,53 @@ class FieldObjective(FlockObjective):
         *,
         a0: float = A0,
         a1: float = A1,
+        harmonics: str = "all",
         **env_kwargs: Any,
     ) -> None:
-        super().__init__(env_id, trials, n_max, border, "local", **env_kwargs)
+        super().__init__(env_id, trials, n_max, border, FieldBackend(), **env_kwargs)
         if self.settings.per_agent:
             raise ValueError(f"the field problem needs a shared-J env, got {env_id!r}")
         for name, v in (("a0", a0), ("a1", a1)):
             if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if harmonics not in HARMONICS:
+            raise ValueError(f"harmonics must be one of {sorted(HARMONICS)}, got {harmonics!r}")
         K = self.n_weights
-        self.weight_shape = (N_COEFFS, K)
-        self.dim = N_COEFFS * K
-        half = np.full((N_COEFFS, K), float(a1))
-        half[0] = float(a0)
+        self.harmonics = harmonics
+        self.rows = HARMONICS[harmonics]
+        self.weight_shape = (len(self.rows), K)
+        self.dim = len(self.rows) * K
+        half = np.full(self.weight_shape, float(a1))
+        half[0] = float(a0)  # row 0 is Y_00 in both sets
         self.lower = -half.reshape(-1)
         self.upper = half.reshape(-1)
         self.a0, self.a1 = float(a0), float(a1)
 
     def constant(self, J: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        """The candidate (9 K,) of the constant weights J (K,)."""
-        return constant_coefficients(J).reshape(-1)
+        """The candidate (dim,) of the constant weights J (K,)."""
+        return constant_coefficients(J)[list(self.rows)].reshape(-1)
+
+    def coefficients(self, candidates: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Candidates (n, dim) (or one (dim,)) as full field coefficients (n, 9, K).
+
+        Raises:
+            ValueError: If the candidates are malformed or not finite.
+        """
+        C = np.asarray(candidates, dtype=np.float64)
+        # The base class checks the shape and finiteness; |C| since coefficients may be < 0.
+        shape = super()._weights(np.abs(C)).shape
+        a = np.zeros((shape[0], N_COEFFS, self.n_weights))
+        a[:, list(self.rows)] = C.reshape(shape)
+        return a
 
     def _weights(self, candidates: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        """Candidates (n, 9 K) as coefficients (n, 9, K); ValueError if malformed."""
-        C = np.asarray(candidates, dtype=np.float64)
-        if C.ndim == 1 and C.size == self.dim:
-            C = C[None, :]
-        if C.ndim != 2 or C.shape[1] != self.dim or C.shape[0] < 1:
-            raise ValueError(f"candidates must have shape (n, {self.dim}), got {C.shape}")
-        if not np.all(np.isfinite(C)):
-            raise ValueError("field coefficients must be finite")
-        return C.reshape((C.shape[0], *self.weight_shape))
-
-    def simulate(
-        self,
-        candidates: npt.ArrayLike,
-        seeds: Sequence[int],
-        *,
-        n_max: int | None = None,
-        keep_state: bool = False,
-    ) -> BatchOutcome:
-        """Simulate every candidate field on every trial seed (flock i * len(seeds) + t)."""
-        a = self._weights(candidates)
-        seeds = list(seeds)
-        if not seeds:
-            raise ValueError("at least one trial seed is needed")
-        n, m = a.shape[0], len(seeds)
-        state = self.initial_states(seeds)
-        tiled = tuple(np.tile(s, (n,) + (1,) * (s.ndim - 1)) for s in state)
-        obs = run_field_observation(
-            self.params,
-            np.repeat(a, m, axis=0),
-            tiled,
-            n_max=self.n_max if n_max is None else int(n_max),
-            border=self.border,
-        )
-        self.episodes += n * m
-        return BatchOutcome(
-            gamma=obs.gamma,
-            collided=obs.collided,
-            broke_up=obs.broke_up,
-            collision_frame=obs.collision_frame,
-            breakup_frame=obs.breakup_frame,
-            min_nn=obs.min_nn,
-            dropped=obs.dropped,
-            X=obs.X if keep_state else None,
-            V=obs.V if keep_state else None,
-        )
+        """What `FlockObjective.simulate` hands the backend: full coefficients (n, 9, K)."""
+        return self.coefficients(candidates)
 
     def __repr__(self) -> str:
         return (
             f"FieldObjective({self.env_id!r}, trials={self.trials}, a0={self.a0}, a1={self.a1}"
+            + (f", harmonics={self.harmonics!r}" if self.harmonics != "all" else "")
             + "".join(f", {k}={v!r}" for k, v in self.env_kwargs.items())
             + ")"
         )

@@ -21,6 +21,7 @@ from flock_env.observation import run_observation
 from flock_env.params import MetricParams
 from optimizers.objective import FlockObjective
 from optimizers.problems import PROBLEMS, FieldObjective, make_problem
+from optimizers.problems.field import axisymmetric_part
 
 TINY = {"n_agents": 12, "n_samples": 3}
 
@@ -127,7 +128,8 @@ def test_field_objective_box_and_constant_candidate() -> None:
 
 
 def test_problems_registry() -> None:
-    dims = {"metric": 3, "topological-cf": 4, "field-metric": 27, "peragent-metric": 36}
+    dims = {"metric": 3, "topological-cf": 4, "field-metric": 27, "field-metric-axi": 9,
+            "peragent-metric": 36}  # fmt: skip
     for name, d in dims.items():
         assert make_problem(name, 2, **TINY).dim == d, name
         assert PROBLEMS[name].difficulty
@@ -147,3 +149,49 @@ def test_a_constant_field_with_warmup_frames_flies_like_the_constant_weights() -
     got = run_field_observation(p, constant_coefficients(J), state)
     np.testing.assert_allclose(got.gamma_t, ref.gamma_t, atol=1e-8)
     np.testing.assert_allclose(got.X, ref.X, atol=1e-8)
+
+
+def test_the_axisymmetric_part_does_not_depend_on_the_azimuth() -> None:
+    # Rotating every direction about the heading (the polar axis z) changes phi
+    # only: the weights of the axisymmetric part must not change, the full field's do.
+    rng = np.random.default_rng(6)
+    x = rng.uniform(-1, 1, N_COEFFS * 3)
+    d = rng.standard_normal((200, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    c, s = math.cos(1.1), math.sin(1.1)
+    rot = d @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
+    a_full, a_axi = x.reshape(N_COEFFS, 3), axisymmetric_part(x).reshape(N_COEFFS, 3)
+    np.testing.assert_allclose(real_harmonics(rot) @ a_axi, real_harmonics(d) @ a_axi,
+                               atol=1e-12)  # fmt: skip
+    assert not np.allclose(real_harmonics(rot) @ a_full, real_harmonics(d) @ a_full)
+    # It keeps the m = 0 rows (Y_00, Y_10, Y_20) as they were.
+    np.testing.assert_array_equal(a_axi[[0, 2, 6]], a_full[[0, 2, 6]])
+
+
+def test_axisymmetric_problem_is_the_full_field_with_m_nonzero_zero() -> None:
+    axi = make_problem("field-metric-axi", 2, **TINY)
+    full = make_problem("field-metric", 2, **TINY)
+    assert axi.dim == 9 and axi.rows == (0, 2, 6)
+    assert np.all(axi.upper[:3] == 4) and np.all(axi.upper[3:] == 2)
+    rng = np.random.default_rng(7)
+    x = axi.constant([0.255, 0.763, 0.98]) + rng.uniform(-0.5, 0.5, 9)
+    a = axi.coefficients(x)[0]
+    assert a.shape == (N_COEFFS, 3) and not a[[1, 3, 4, 5, 7, 8]].any()
+    r_axi = axi.evaluate(x[None], [3, 4])[0]
+    r_full = full.evaluate(a.reshape(1, -1), [3, 4])[0]
+    np.testing.assert_array_equal(r_axi.gammas, r_full.gammas)
+    np.testing.assert_array_equal(r_axi.collided, r_full.collided)
+    with pytest.raises(ValueError, match="harmonics"):
+        FieldObjective("Flock-Metric-v0", harmonics="odd")
+    with pytest.raises(ValueError, match=r"shape \(n, 9\)"):
+        axi.evaluate(np.zeros((1, 27)), [3])
+
+
+def test_field_backend_keeps_the_final_state_only_when_asked() -> None:
+    obj = make_problem("field-metric", 1, **TINY)
+    x = obj.constant([0.3, 0.7, 0.9])[None]
+    kept = obj.simulate(x, [5], keep_state=True)
+    assert kept.X is not None and kept.X.shape == (1, TINY["n_agents"], 3)
+    plain = obj.simulate(x, [5])
+    assert plain.X is None and plain.V is None
+    np.testing.assert_array_equal(plain.gamma, kept.gamma)
