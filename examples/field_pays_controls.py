@@ -2,7 +2,7 @@
 
     python examples/field_pays_controls.py --field-runs runs/field-pays \
         --heldout-trials 128 --out runs/field-controls \
-        [--search field-metric-axi --search metric --budget 4000 --seeds 0,1,2,3,4]
+        [--search field-metric-axi --search metric@0,1 --budget 4000 --seeds 0,1,2,3,4]
 
 Reads the CMA-ES field optima of `examples/benchmark_field_pays.py`
 (FIELD_RUNS/seedS.json) and evaluates, on the same held-out seeds as that
@@ -14,11 +14,12 @@ example (`heldout_seeds(2000003, trials)`, a stream of their own):
                    (`optimizers.problems.field.axisymmetric_part`): the weights
                    then depend on theta (from the heading) only, not on phi
 
-and, for each `--search PROBLEM`, CMA-ES from J* on that problem (x0 = J* or
-`FieldObjective.constant(J*)`, sigma0 = 0.05 of the box, the example's
-settings) at `--budget` episodes per seed, its recommendation evaluated on the
-same seeds: "field-metric-axi" is the symmetric control searched for itself
-(9 coefficients), "metric" the constant-J search at the same budget from J*.
+and, for each `--search PROBLEM[@SEEDS]` (SEEDS default `--seeds`), CMA-ES
+from J* on that problem (x0 = J* or `FieldObjective.constant(J*)`, sigma0 =
+0.05 of the box, the example's settings) at `--budget` episodes per seed, its
+recommendation evaluated on the same seeds: "field-metric-axi" is the
+symmetric control searched for itself (9 coefficients), "metric" the
+constant-J search at the same budget from J*.
 
 Every row gets the paired difference of per-trial gamma(1) against
 "constant" (mean, SE, paired t-test and Wilcoxon p; `paired` of the
@@ -98,7 +99,7 @@ def _row(r: EvalResult, refs: dict[str, EvalResult]) -> dict[str, Any]:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--field-runs", type=Path, default=Path("runs/field-pays"))
-    ap.add_argument("--search", action="append", default=[], help="a problem name")
+    ap.add_argument("--search", action="append", default=[], help="PROBLEM[@S1,S2,...]")
     ap.add_argument("--budget", type=int, default=4000)
     ap.add_argument("--seeds", default="0,1,2,3,4")
     ap.add_argument("--trials", type=int, default=8)
@@ -124,8 +125,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         got, axi = field.evaluate(np.stack([x, axisymmetric_part(x)]), hs)
         rows[f"field seed {rec['seed']}"] = _row(got, {"constant": ref})
         rows[f"axisymmetric seed {rec['seed']}"] = _row(axi, {"constant": ref, "field": got})
-    for problem in a.search:
-        for s in seeds:
+    for entry in a.search:
+        problem, _, only = entry.partition("@")
+        for s in [int(v) for v in only.split(",")] if only else seeds:
             rec = search(problem, s, a.budget, a.trials, a.sigma0, a.out, kw)
             obj = make_problem(problem, a.trials, **kw)
             if isinstance(obj, FieldObjective):  # evaluate as a full field

@@ -71,22 +71,22 @@ def test_field_controls_run_on_the_field_optima_and_resume(tmp_path: Path) -> No
     assert fp.main(["--budget", "14", "--seeds", "0", "--out", str(runs), *tiny]) == 0
     ex = _load("field_pays_controls")
     out = tmp_path / "controls"
-    argv = ["--field-runs", str(runs), "--search", "field-metric-axi", "--search", "metric",
+    argv = ["--field-runs", str(runs), "--search", "field-metric-axi", "--search", "metric@1",
             "--budget", "12", "--seeds", "0", "--out", str(out), *tiny]  # fmt: skip
     assert ex.main(argv) == 0
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert set(rows) == {"constant", "field seed 0", "axisymmetric seed 0",
-                         "field-metric-axi search seed 0", "metric search seed 0"}  # fmt: skip
+                         "field-metric-axi search seed 0", "metric search seed 1"}  # fmt: skip
     assert set(rows["axisymmetric seed 0"]) >= {"vs constant", "vs field"}
     assert len(rows["field-metric-axi search seed 0"]["x"]) == 9
-    assert len(rows["metric search seed 0"]["x"]) == 3
+    assert len(rows["metric search seed 1"]["x"]) == 3
     # The paired means are differences of the rows' gammas on the same trials.
     axi, fld = rows["axisymmetric seed 0"], rows["field seed 0"]
     assert axi["vs field"]["diff_mean"] == pytest.approx(axi["gamma"] - fld["gamma"], abs=1e-12)
     assert fld["vs constant"]["diff_mean"] == pytest.approx(
         fld["gamma"] - rows["constant"]["gamma"], abs=1e-12
     )
-    seed_file = out / "search" / "metric" / "seed0.json"
+    seed_file = out / "search" / "metric" / "seed1.json"
     before = seed_file.stat().st_mtime_ns
     assert ex.main(argv) == 0
     assert seed_file.stat().st_mtime_ns == before
