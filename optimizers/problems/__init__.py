@@ -76,7 +76,8 @@ PROBLEMS: dict[str, Problem] = {
             description="constant J (4 weights, + global cohesion), collision-free reading",
             difficulty=(
                 "thin feasible set: 9% of uniform draws feasible on 8 trials; 20-40% of "
-                "the recommendations of GA, SA, random collide on fresh trials at 400 episodes"
+                "the recommendations of GA, SA, random collide on fresh trials at 400 episodes; "
+                "CMA-ES's held-out median stays at 0.43-0.45 from 400 to 1,600 episodes"
             ),
         ),
         Problem(
@@ -88,8 +89,9 @@ PROBLEMS: dict[str, Problem] = {
                 "the flock frame; a_00 in [-4, 4], l >= 1 in [-2, 2]; d = 27"
             ),
             difficulty=(
-                "very hard from scratch: 3 of 850 evaluations feasible at 400 episodes; "
-                "from J*, CMA-ES gains held-out gamma(1) +0.02-0.03 but breaks up more (4,000 ep.)"
+                "very hard from scratch: 3 of 850 evaluations feasible at 400 episodes, CMA-ES "
+                "1 of 5 held-out feasible at 1,600; from J*, CMA-ES gains held-out gamma(1) "
+                "+0.015-0.024 at 4,000 episodes, +0.027-0.042 with its phi part removed"
             ),
         ),
         Problem(
@@ -102,8 +104,8 @@ PROBLEMS: dict[str, Problem] = {
                 "without the azimuth phi (m = 0 harmonics only); d = 9"
             ),
             difficulty=(
-                "the symmetric control of field-metric (issue 16, item 3); its "
-                "difficulty from scratch was not measured"
+                "the symmetric control of field-metric (issue 16, item 3); searched from "
+                "J* only; its difficulty from scratch was not measured"
             ),
         ),
         Problem(
