@@ -5,6 +5,8 @@
                                     reading, constant J, d = 4 (thin feasible set)
     make_problem("field-metric")    J_k(theta, phi) on the metric model, 9 harmonic
                                     coefficients x 3 weights, d = 27
+    make_problem("field-metric-axi") its axisymmetric variant J_k(theta): the m = 0
+                                    harmonics only, d = 9 (the symmetric control)
     make_problem("peragent-metric") Flock-Metric-PerAgent-v0: one J^(i) per agent,
                                     d = N x 3 = 300
 
@@ -35,7 +37,8 @@ class Problem:
     Attributes:
         name: Its name (the key of PROBLEMS).
         env_id: The registered env it is built on.
-        env_kwargs: The env overrides that define it.
+        env_kwargs: The objective's keyword arguments that define it (env
+            overrides; for a field problem also its `harmonics`).
         kind: "weights" (FlockObjective) or "field" (FieldObjective).
         description: What a candidate is.
         difficulty: What is known of its difficulty (docs/COMPARISON.md).
@@ -73,7 +76,8 @@ PROBLEMS: dict[str, Problem] = {
             description="constant J (4 weights, + global cohesion), collision-free reading",
             difficulty=(
                 "thin feasible set: 9% of uniform draws feasible on 8 trials; 20-40% of "
-                "the recommendations of GA, SA, random collide on fresh trials at 400 episodes"
+                "the recommendations of GA, SA, random collide on fresh trials at 400 episodes; "
+                "CMA-ES's held-out median stays at 0.43-0.45 from 400 to 1,600 episodes"
             ),
         ),
         Problem(
@@ -85,8 +89,23 @@ PROBLEMS: dict[str, Problem] = {
                 "the flock frame; a_00 in [-4, 4], l >= 1 in [-2, 2]; d = 27"
             ),
             difficulty=(
-                "very hard from scratch: 3 of 850 evaluations feasible at 400 episodes; "
-                "from J*, CMA-ES gains held-out gamma(1) +0.02-0.03 but breaks up more (4,000 ep.)"
+                "very hard from scratch: 3 of 850 evaluations feasible at 400 episodes, CMA-ES "
+                "1 of 5 held-out feasible at 1,600; from J*, CMA-ES gains held-out gamma(1) "
+                "+0.015-0.024 at 4,000 episodes, +0.027-0.042 with its phi part removed"
+            ),
+        ),
+        Problem(
+            "field-metric-axi",
+            "Flock-Metric-v0",
+            {"harmonics": "axisymmetric"},
+            kind="field",
+            description=(
+                "J_k(theta) = squash(a_00,k + a_10,k Y_10 + a_20,k Y_20): the field problem "
+                "without the azimuth phi (m = 0 harmonics only); d = 9"
+            ),
+            difficulty=(
+                "the symmetric control of field-metric (issue 16, item 3); searched from "
+                "J* only; its difficulty from scratch was not measured"
             ),
         ),
         Problem(
