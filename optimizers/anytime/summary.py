@@ -154,12 +154,10 @@ def markdown(meta: dict[str, Any], s: dict[str, Any]) -> str:
 
 def plot(meta: dict[str, Any], s: dict[str, Any], path: Path) -> Path:
     """anytime.png: held-out gamma(1) median and IQR, feasible share, biased search fitness."""
-    import matplotlib
+    from matplotlib.figure import Figure  # saved to a file: no pyplot, no backend chosen
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig = Figure(figsize=(15, 4.2))
+    axes = fig.subplots(1, 3)
     cps = np.array(s["checkpoints"], dtype=float)
     for label, m in s["methods"].items():
         med = np.array([r["gamma_median"] for r in m["rows"]])
@@ -191,7 +189,6 @@ def plot(meta: dict[str, Any], s: dict[str, Any], path: Path) -> Path:
     fig.suptitle(f"{meta['problem']}: anytime held-out curves", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return path
 
 

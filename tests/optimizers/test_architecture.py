@@ -66,18 +66,18 @@ def test_the_layout_has_one_home_per_rule():
 
 def test_only_the_figure_modules_import_matplotlib():
     # Figures are Figure objects saved to files; nothing else imports matplotlib
-    # (optimizers/anytime is another owner's and still selects a backend).
     root = DOC.parents[1] / "optimizers"
     figures = {
         "plots.py",
         "experiments/reproduce/figures.py",
         "experiments/nu/plots.py",
         "rl/controller/plots.py",
+        "anytime/summary.py",
     }
     importers = {
         str(p.relative_to(root))
         for p in root.rglob("*.py")
-        if "anytime" not in p.parts and "matplotlib" in p.read_text(encoding="utf-8")
+        if "matplotlib" in p.read_text(encoding="utf-8")
         and any(line.lstrip().startswith(("import matplotlib", "from matplotlib"))
                 for line in p.read_text(encoding="utf-8").splitlines())
     }  # fmt: skip
@@ -135,3 +135,20 @@ def test_files_of_the_ruled_folders_are_small() -> None:
         if n > MAX_FILE_LINES.get(folder, 400):
             big.append(f"{path.relative_to(PACKAGE)} ({n} lines)")
     assert not big, big
+
+
+def test_importing_the_experiments_runs_no_subprocess():
+    # No side effects at import: the reproduce modules ask git for the commit
+    # only when a run starts (output.start_commit), not when they are imported.
+    import subprocess
+    import sys
+
+    code = (
+        "import subprocess\n"
+        "calls = []\n"
+        "subprocess.run = lambda *a, **k: calls.append(a)\n"
+        "import optimizers.experiments.reproduce.runner, optimizers.experiments.reproduce.common\n"
+        "import optimizers.anytime.summary\n"
+        "assert not calls, calls\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

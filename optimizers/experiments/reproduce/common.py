@@ -39,10 +39,10 @@ from optimizers.experiments.reproduce.observe import (
     progress_bar,
 )
 from optimizers.experiments.reproduce.output import (
-    START_COMMIT,
     Timer,
     dumps,
     scaled,
+    start_commit,
     write_json,
 )
 from optimizers.experiments.reproduce.settings import (
@@ -66,7 +66,6 @@ __all__ = [
     "ISOTROPIC",
     "PAPER_OPTIMAL_METRIC_J",
     "STARLING",
-    "START_COMMIT",
     "STEM_SEP",
     "BorderGamma",
     "Settings",
@@ -93,6 +92,7 @@ __all__ = [
     "progress_bar",
     "rate",
     "scaled",
+    "start_commit",
     "trial_states",
     "write_json",
 ]

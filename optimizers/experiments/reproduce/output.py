@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import platform
@@ -16,7 +17,7 @@ import numpy.typing as npt
 
 from optimizers.experiments.reproduce.settings import Settings
 
-__all__ = ["START_COMMIT", "Timer", "dumps", "scaled", "write_json"]
+__all__ = ["Timer", "dumps", "scaled", "start_commit", "write_json"]
 
 
 def scaled(J: npt.ArrayLike) -> list[float]:
@@ -71,9 +72,15 @@ def _git_commit() -> str | None:
         return None
 
 
-#: The commit when this process first imported the module: a run records the
-#: code it started with, not a commit made while it ran.
-START_COMMIT: str | None = _git_commit()
+@functools.cache
+def start_commit() -> str | None:
+    """The commit when this process first asked; None if unknown.
+
+    A run records the code it started with, not a commit made while it ran
+    (`runner.run_targets` asks before its first target). Called, not computed
+    at import: importing runs no git.
+    """
+    return _git_commit()
 
 
 def write_json(settings: Settings, stem: str, payload: dict[str, Any], wall: float) -> Path:
@@ -93,7 +100,7 @@ def write_json(settings: Settings, stem: str, payload: dict[str, Any], wall: flo
         "command": settings.command,
         "settings": settings.to_dict(),
         "wall_seconds": wall,
-        "git_commit": START_COMMIT,
+        "git_commit": start_commit(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),

@@ -102,7 +102,9 @@ def run_targets(
         The payloads by target name.
     """
     from optimizers.experiments.reproduce import report
+    from optimizers.experiments.reproduce.output import start_commit
 
+    start_commit()  # the code the run starts with, recorded in every target's meta
     out: dict[str, Any] = {}
     for name in names:
         module = importlib.import_module(ALL_TARGETS[name])
