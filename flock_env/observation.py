@@ -312,6 +312,7 @@ def sample_intervals(
     *,
     n_max: int | None = None,
     border: Border = "none",
+    on_sample: Callable[[int, Interval], None] | None = None,
 ) -> Observation:
     """The sampled part of an observation (SPEC 6): n_samples intervals from (X, V).
 
@@ -325,6 +326,8 @@ def sample_intervals(
         n_max: Largest neighbour rank n of gamma_t(n); None means
             min(DEFAULT_N_MAX, N - 1).
         border: Border method of gamma.
+        on_sample: Called as on_sample(t, interval) after sample t (0-based), for
+            callers that measure more on the same runs (e.g. other borders).
 
     Returns:
         The Observation: per-sample gamma_t, the trial's gamma(n) (mean of its valid
@@ -347,6 +350,8 @@ def sample_intervals(
         new = (breakup < 0) & iv.broke_up
         breakup[new] = t * every + iv.breakup_frame[new]
         min_nn = np.minimum(min_nn, iv.min_nn)
+        if on_sample is not None:
+            on_sample(t, iv)
     valid = np.isfinite(gamma_t)
     n_valid = valid.sum(axis=1)
     total = np.where(valid, gamma_t, 0.0).sum(axis=1)

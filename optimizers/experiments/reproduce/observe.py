@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flock_env import measures
-from flock_env.observation import advance_interval
+from flock_env.observation import Interval, sample_intervals, warm_up
 from flock_env.params import FlockParams, TopologicalParams
 from optimizers.common.seeds import stream_seeds
 from optimizers.evaluation.batch import trial_states
@@ -72,18 +72,18 @@ def observe_batch(
 ) -> tuple[Any, ...]:
     """One observation of B flocks, gamma_t(n) measured under several borders.
 
-    The same loop as `flock_env.observation.run_observation` (warm-up, then
-    `params.n_samples` calls of `advance_interval`, which simulates and checks
-    the events as `params.event_check` says), but each sample is measured under
-    every border method of `borders` from the one simulated state, so that the
-    borders are compared on identical runs.
+    The observation loop of `flock_env.observation` (its warm-up, then its
+    `sample_intervals` under the first border, which simulates and checks the
+    events as `params.event_check` says); each sample is also measured under
+    the other border methods of `borders` from the one simulated state, so
+    that the borders are compared on identical runs.
 
     Args:
         params: Model parameters.
         J: (B, K) weights.
         state: (X, V) or (X, V, r0), leading dimension B.
         n_max: Largest rank n of gamma(n).
-        borders: Border methods; the first is passed to advance_interval.
+        borders: Border methods; the first is passed to sample_intervals.
         sample_events: Also judge the events at the sample times only.
 
     Returns:
@@ -96,32 +96,30 @@ def observe_batch(
     X, V = state[0], state[1]
     r0 = state[2] if isinstance(params, TopologicalParams) else None
     Jb = np.asarray(J, dtype=np.float64)
-    B = X.shape[0]
-    if params.warmup_frames > 0:  # unobserved, as in run_observation
-        iv = advance_interval(X, V, Jb, params, r0, n_frames=params.warmup_frames, n_max=1)
-        X, V = iv.X, iv.V
-    T, every = params.n_samples, params.sample_every
+    B, T = X.shape[0], params.n_samples
+    X, V = warm_up(X, V, Jb, params, r0)  # unobserved, as in run_observation
     first, *others = borders
-    gamma_t = {b: np.empty((B, T, n_max)) for b in borders}
-    collision = np.full(B, -1, dtype=np.int64)
-    broke = np.zeros(B, dtype=bool)
+    extra = {b: np.empty((B, T, n_max)) for b in others}
     coll_s = np.zeros(B, dtype=bool)
     broke_s = np.zeros(B, dtype=bool)
-    for t in range(T):
-        iv = advance_interval(X, V, Jb, params, r0, n_max=n_max, border=first)
-        X, V = iv.X, iv.V
-        gamma_t[first][:, t] = iv.gamma
+
+    def measure_more(t: int, iv: Interval) -> None:
+        # The other borders, and SPEC section 5's tests on the sample-time state,
+        # from the state the first border was measured on.
         for b in others:
-            gamma_t[b][:, t] = measures.gamma_profile(X, V, n_max=n_max, border=b)
-        new = (collision < 0) & iv.collided
-        collision[new] = t * every + iv.collision_frame[new]
-        broke |= iv.broke_up
-        if sample_events:  # SPEC section 5's tests on the sample-time state
-            coll_s |= measures.collided(X, params.body_length)
-            broke_s |= measures.broke_up(X, params.break_radius)
+            extra[b][:, t] = measures.gamma_profile(iv.X, iv.V, n_max=n_max, border=b)
+        if sample_events:
+            np.logical_or(coll_s, measures.collided(iv.X, params.body_length), out=coll_s)
+            np.logical_or(broke_s, measures.broke_up(iv.X, params.break_radius), out=broke_s)
+
+    obs = sample_intervals(
+        X, V, lambda _X, _V: Jb, params, r0, n_max=n_max, border=first, on_sample=measure_more
+    )
+    gamma_t = {b: obs.gamma_t if b == first else extra[b] for b in borders}
+    collided, broke, collision = obs.collided, obs.broke_up, obs.collision_frame
     if not sample_events:
-        return gamma_t, collision >= 0, broke, collision, X, V, None, None
-    return gamma_t, collision >= 0, broke, collision, X, V, coll_s, broke_s
+        return gamma_t, collided, broke, collision, obs.X, obs.V, None, None
+    return gamma_t, collided, broke, collision, obs.X, obs.V, coll_s, broke_s
 
 
 def observe(
