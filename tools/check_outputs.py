@@ -29,7 +29,9 @@ canonicalisation that removes what legitimately changes from run to run:
 - the --out path, replaced by "<OUT>" in any remaining string.
 
 tools/outputs-3b5a5c8.json is the manifest of commit 3b5a5c8 (before the
-run library and the new layout) and tools/outputs-4a5a28d.json that of
+run library and the new layout), tools/outputs-330dcf3.json that of 330dcf3
+(after the second layout session and the speed work's SIMD metric update,
+which changes metric numbers by <= 4e-15) and tools/outputs-4a5a28d.json that of
 4a5a28d (before the second layout session; 4a5a28d itself differs from
 3b5a5c8's manifest in 38 files and has 12 new ones, what landed between
 them), both recorded on the
