@@ -7,9 +7,10 @@ is measured: gamma_t(n) for n = 1..n_max (`flock_env.measures`). The flock keeps
 flying after a collision or a breaking-up, so that the frequency of collisions
 FC and gamma of colliding J can both be measured (Table 3 of the paper).
 
-`fly_interval` is the one place where an interval is simulated and its events
-judged, `warm_up` the one place of the warm-up; `advance_interval` adds the
-measurement of the interval's end. The observation driver here and the
+`_judge` is the one place where an interval's events are judged (`fly_interval`
+simulates an interval and judges it; `advance_interval` also measures the
+interval's end, inside the kernel's call except for the hanisch border), and
+`warm_up` the one place of the warm-up. The observation driver here and the
 Gymnasium envs all call them.
 """
 

@@ -4,17 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from optimizers.rl.controller.heldout import Flight
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_j_t", "plot_learning_curves"]
 
 _NAMES = ("J1 cohesion", "J2 alignment", "J3 separation")
 
 
-def _figure(figsize: tuple[float, float]) -> object:
+def _figure(figsize: tuple[float, float]) -> Figure:
     # A Figure object saved to a file: no pyplot, no backend chosen for the user.
     from matplotlib.figure import Figure
 
@@ -34,7 +38,7 @@ def plot_learning_curves(
         path: The PNG to write.
     """
     fig = _figure((16, 4.2))
-    axes = fig.subplots(1, 3)  # type: ignore[attr-defined]
+    axes = fig.subplots(1, 3)
     for name, rows in curves.items():
         s = np.array([r["steps"] for r in rows])
         g = np.array([r["gamma"] for r in rows])
@@ -60,8 +64,8 @@ def plot_learning_curves(
         ax.set_xlabel("env steps")
         ax.set_title(title)
         ax.legend(fontsize=7)
-    fig.tight_layout()  # type: ignore[attr-defined]
-    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "") -> None:
@@ -84,7 +88,7 @@ def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "
     Am = A.mean(axis=2) if per_agent else A  # (T, M, K)
     t = 0.1 * np.arange(1, A.shape[0] + 1)
     fig = _figure((13, 4.2))
-    axes = fig.subplots(1, 2)  # type: ignore[attr-defined]
+    axes = fig.subplots(1, 2)
     for k in range(Am.shape[-1]):
         q25, med, q75 = np.percentile(Am[:, :, k], [25, 50, 75], axis=1)
         (line,) = axes[0].plot(t, med, label=f"{_NAMES[k]} (median over trials)")
@@ -107,6 +111,6 @@ def plot_j_t(flight: Flight, j_star: Sequence[float], path: Path, title: str = "
     for ax in axes:
         ax.set_xlabel("t (s)")
         ax.legend(fontsize=7)
-    fig.suptitle(title)  # type: ignore[attr-defined]
-    fig.tight_layout()  # type: ignore[attr-defined]
-    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
