@@ -75,12 +75,25 @@ def ga_run() -> None:
         print(f"   {seconds:.0f} s wall (load after {_load()})")
 
 
-def reproduce_all() -> None:
-    """Row 6: `flock-opt reproduce all --trials 1000`."""
+def reproduce_all(out: str | None = None) -> None:
+    """Row 6: `flock-opt reproduce all --trials 1000`, with each target's wall time.
+
+    The outputs go to `out` if given (kept, e.g. for tools/check_outputs.py),
+    else to a temporary folder that is removed.
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [*_flock_opt(), "reproduce", "all", "--trials", "1000", "--out", tmp, "--quiet"]
+        dest = out or tmp
+        cmd = [*_flock_opt(), "reproduce", "all", "--trials", "1000", "--out", dest]
         print(f"6. reproduce all --trials 1000 (load {_load()})")
-        seconds = _timed(cmd)
+        t0 = time.perf_counter()
+        # Without --quiet the runner prints one line per target to stderr (with its
+        # progress bars, which are dropped here).
+        done = subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)  # fmt: skip
+        seconds = time.perf_counter() - t0
+        for line in done.stderr.splitlines():
+            if " done in " in line:
+                print(f"   {line.split(' -> ')[0].removeprefix('reproduce: ')}")
         print(f"   {seconds:.0f} s wall = {seconds / 60:.1f} min (load after {_load()})")
 
 
@@ -89,6 +102,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a short smoke run (no GA)")
     ap.add_argument("--reproduce", action="store_true", help="also time reproduce all")
+    ap.add_argument("--reproduce-out", default=None, help="keep reproduce's outputs here")
     ap.add_argument("--repeats", type=int, default=None)
     args = ap.parse_args(argv)
     repeats = args.repeats or (2 if args.quick else 5)
@@ -109,7 +123,7 @@ def main(argv: list[str] | None = None) -> None:
     if not args.quick:
         ga_run()
     if args.reproduce:
-        reproduce_all()
+        reproduce_all(args.reproduce_out)
     print(f"total {time.perf_counter() - t0:.0f} s (load {_load()})")
 
 
