@@ -55,13 +55,14 @@ def cmd_train(a: argparse.Namespace) -> int:
     cfg = ControllerConfig(
         algo=a.algo, total_steps=a.steps, eval_every=a.eval_every, out=a.out, seed=a.seed,
         n_envs=a.n_envs, heldout_trials=a.heldout_trials, torch_threads=a.torch_threads,
-        env_kwargs=_env_kwargs(a.env_kwarg),
+        env_kwargs=_env_kwargs(a.env_kwarg), start=a.start,
     )  # fmt: skip
     run = train_controller(cfg, progress=None if a.quiet else sys.stderr)
     last = run.curve[-1]
     start = run.curve[0]["gamma"]
     print(f"{cfg.algo}: {run.steps:,} steps in {run.wall_s:.0f} s; held-out gamma(1) "
-          f"{last['gamma']:.4f} +- {last['gamma_sem']:.4f} (start, J*: {start:.4f})")  # fmt: skip
+          f"{last['gamma']:.4f} +- {last['gamma_sem']:.4f} "
+          f"(start, {cfg.start}: {start:.4f})")  # fmt: skip
     return 0
 
 
@@ -136,6 +137,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     t.add_argument("--steps", type=int, default=512_000, help="env steps (the budget)")
     t.add_argument("--eval-every", type=int, default=25_600)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument(
+        "--start",
+        choices=("jstar", "centre"),
+        default="jstar",
+        help="the untrained policy's action: J* or 0.5 for every weight",
+    )
     t.add_argument("--n-envs", type=int, default=16)
     t.add_argument("--heldout-trials", type=int, default=128)
     t.add_argument("--torch-threads", type=int, default=1)

@@ -21,7 +21,11 @@ Acceptance (Metropolis, maximisation):
 
 Start: a chain without a feasible state proposes a uniform draw in the box
 each step until one is feasible; it then starts its Metropolis walk (so the
-batch size stays n_chains and no loop is unbounded).
+batch size stays n_chains and no loop is unbounded). With `x0`, every
+chain's first proposal is x0 instead (n_chains evaluations of the same
+point on different seeds); a chain for which it is infeasible goes on with
+uniform draws. Use a small step0 with x0 for a local search about it (e.g.
+0.05, the sigma0 of CMA-ES from J* in docs/COMPARISON.md).
 
 Noise: the current state's fitness is the one measured when it was accepted.
 With `reevaluate=True` each step also re-evaluates the current states on the
@@ -81,6 +85,8 @@ class SAParams(Params):
         step0: Initial proposal std as a fraction of the box width (0.2).
         step_min: Smallest proposal std, same units (0.01).
         reevaluate: Re-evaluate current states with each step's seeds (False).
+        x0: The chains' first proposal (d,), inside the box; None (the default)
+            means uniform draws.
     """
 
     n_chains: int = 8
@@ -90,6 +96,7 @@ class SAParams(Params):
     step0: float = 0.2
     step_min: float = 0.01
     reevaluate: bool = False
+    x0: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         self._set("n_chains", check_positive_int("n_chains", self.n_chains))
@@ -101,6 +108,11 @@ class SAParams(Params):
         self._set("step_min", check_float("step_min", self.step_min, 0.0, self.step0))
         if not isinstance(self.reevaluate, bool):
             raise ValueError(f"reevaluate must be a bool, got {self.reevaluate!r}")
+        if self.x0 is not None:
+            x0 = np.asarray(self.x0, dtype=np.float64)
+            if x0.ndim != 1 or not np.all(np.isfinite(x0)):
+                raise ValueError(f"x0 must be a sequence of d finite numbers, got {self.x0!r}")
+            self._set("x0", tuple(x0.tolist()))
 
     @property
     def steps(self) -> int:
@@ -170,6 +182,12 @@ class SimulatedAnnealing(Optimizer):
 
     def _init(self) -> SAState:
         self.phase = "anneal"
+        x0 = self.params.x0
+        if x0 is not None and (
+            len(x0) != self.dim or np.any(np.asarray(x0) < self.lower)
+            or np.any(np.asarray(x0) > self.upper)
+        ):  # fmt: skip
+            raise ValueError(f"x0 must have shape ({self.dim},) and lie in the bounds")
         return SAState.initial(self.params.n_chains, self.dim)
 
     @property
@@ -205,6 +223,8 @@ class SimulatedAnnealing(Optimizer):
         walk = reflect(s.x + self.step_size(k) * (self.upper - self.lower) * z,
                        self.lower, self.upper)  # fmt: skip
         fresh = self._uniform(self.params.n_chains)
+        if k == 0 and self.params.x0 is not None:  # the first proposal of every chain
+            fresh = np.broadcast_to(np.asarray(self.params.x0), fresh.shape)
         s.proposals = np.where(s.started[:, None], walk, fresh)
         # With reevaluate, the started chains' current states go first, on the same seeds.
         rows = np.flatnonzero(s.started) if self.params.reevaluate else np.zeros(0, np.int64)

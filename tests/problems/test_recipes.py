@@ -75,8 +75,10 @@ def test_field_controls_run_on_the_field_optima_and_resume(tmp_path: Path) -> No
             "--budget", "12", "--seeds", "0", "--out", str(out), *tiny]  # fmt: skip
     assert ex.main(argv) == 0
     rows = json.loads((out / "summary.json").read_text())["rows"]
+    axi_rows = {f"field-metric-axi search seed 0{c}"
+                for c in ("", ", mirrored", ", swapped", ", a00 only")}  # fmt: skip
     assert set(rows) == {"constant", "field seed 0", "axisymmetric seed 0",
-                         "field-metric-axi search seed 0", "metric search seed 1"}  # fmt: skip
+                         "metric search seed 1", *axi_rows}  # fmt: skip
     assert set(rows["axisymmetric seed 0"]) >= {"vs constant", "vs field"}
     assert len(rows["field-metric-axi search seed 0"]["x"]) == 9
     assert len(rows["metric search seed 1"]["x"]) == 3
@@ -90,3 +92,36 @@ def test_field_controls_run_on_the_field_optima_and_resume(tmp_path: Path) -> No
     before = seed_file.stat().st_mtime_ns
     assert ex.main(argv) == 0
     assert seed_file.stat().st_mtime_ns == before
+
+
+def test_field_controls_sa_search_and_the_axisymmetric_controls(tmp_path: Path) -> None:
+    ex = _load("field_pays_controls")
+    c = np.zeros((9, 3))
+    c[0], c[2], c[6] = [0.1, 0.2, 0.3], [0.4, -0.5, 0.6], [-0.7, 0.8, 0.9]
+    ctl = ex.axisymmetric_controls(c)
+    np.testing.assert_array_equal(ctl["mirrored"][2], -c[2])
+    np.testing.assert_array_equal(ctl["mirrored"][[0, 6]], c[[0, 6]])
+    np.testing.assert_array_equal(ctl["swapped"][[2, 6]], c[[6, 2]])
+    np.testing.assert_array_equal(ctl["a00 only"][0], c[0])
+    assert not ctl["a00 only"][1:].any()
+    # J_k(pi - theta) of the field is J_k(theta) of the mirrored one (Y_10 odd, Y_00, Y_20 even).
+    from flock_env.field import real_harmonics
+
+    d = np.random.default_rng(0).normal(size=(5, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    flip = d * np.array([1.0, 1.0, -1.0])  # theta -> pi - theta (polar axis z)
+    np.testing.assert_allclose(real_harmonics(flip) @ c, real_harmonics(d) @ ctl["mirrored"],
+                               atol=1e-12)  # fmt: skip
+    tiny = ["--trials", "2", "--heldout-trials", "3", "--env-kwarg", "n_agents=12",
+            "--env-kwarg", "n_samples=3"]  # fmt: skip
+    out = tmp_path / "controls"
+    argv = ["--field-runs", "none", "--search", "field-metric-axi:sa", "--budget", "32",
+            "--seeds", "0", "--out", str(out), *tiny]  # fmt: skip
+    assert ex.main(argv) == 0
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert "field seed 0" not in rows and "field-metric-axi sa search seed 0" in rows
+    rec = json.loads((out / "search" / "field-metric-axi-sa" / "seed0.json").read_text())
+    assert rec["method"] == "sa" and rec["episodes"] <= 32 and len(rec["x"]) == 9
+    assert {"vs constant", "vs field"} <= set(rows["field-metric-axi sa search seed 0, mirrored"])
+    with pytest.raises(SystemExit, match="METHOD"):
+        ex.main(["--field-runs", "none", "--search", "metric:ga", "--out", str(out), *tiny])

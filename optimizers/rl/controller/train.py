@@ -16,7 +16,8 @@ run start new episodes from seed + steps done, so a resumed run continues
 the same model and statistics but is not bit-identical to an uninterrupted
 one.
 
-The curve row at steps = 0 is the untrained policy, i.e. J* (see algos).
+The curve row at steps = 0 is the untrained policy, i.e. J* (or the box's
+centre with start="centre"; see algos).
 Rates: "train_steps_per_s" is env steps over the wall time of `learn`
 alone (simulation + SB3 + torch), "steps_per_s" over the chunk's wall time
 including the held-out evaluation.
@@ -47,6 +48,10 @@ CURVE_FIELDS = ("steps", "wall_s", "train_steps_per_s", "steps_per_s", "gamma", 
                 "j1", "j2", "j3")  # fmt: skip
 
 
+#: The starting actions of `ControllerConfig.start`.
+STARTS: dict[str, tuple[float, ...]] = {"jstar": J_STAR, "centre": (0.5, 0.5, 0.5)}
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """One training run of a controller.
@@ -62,6 +67,10 @@ class ControllerConfig:
         heldout_trials: M, the first M held-out seeds of J*'s stream.
         torch_threads: torch.set_num_threads (1 is fastest on a shared 2-core machine).
         env_kwargs: Env / model keywords (tests use small flocks).
+        start: Where the deterministic action starts: "jstar" (the constant
+            optimum J*, the default: does reacting beat the best constant?) or
+            "centre" (0.5 for every weight, the box's centre: the control that
+            uses no prior knowledge of J*).
     """
 
     algo: str = "ppo"
@@ -73,6 +82,7 @@ class ControllerConfig:
     heldout_trials: int = 128
     torch_threads: int = 1
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    start: str = "jstar"
 
     def __post_init__(self) -> None:
         """Validate the fields (clear errors, no silent defaults)."""
@@ -81,6 +91,13 @@ class ControllerConfig:
         for name in ("total_steps", "eval_every", "n_envs", "heldout_trials", "torch_threads"):
             check_int(name, getattr(self, name), 1)
         check_int("seed", self.seed, 0)
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {tuple(STARTS)}, got {self.start!r}")
+
+    @property
+    def j_start(self) -> tuple[float, ...]:
+        """(K,) the weights the untrained policy's deterministic action gives."""
+        return STARTS[self.start]
 
     @property
     def env_id(self) -> str:
@@ -243,7 +260,9 @@ def train_controller(
     state: dict[str, Any] = {}
     if resume and state_path.is_file() and ckpt.is_file() and vn_path.is_file():
         state = json.loads(state_path.read_text())
-        if state.get("config") != {**cfg.to_json(), "total_steps": state["config"]["total_steps"]}:
+        # Runs saved before `start` existed started at J*.
+        saved = {"start": "jstar", **state.get("config", {})}
+        if saved != {**cfg.to_json(), "total_steps": saved["total_steps"]}:
             raise ValueError(f"{out} holds a run of another configuration: {state['config']}")
     done = int(state.get("steps", 0))
     wall0 = float(state.get("wall_s", 0.0))
@@ -256,7 +275,7 @@ def train_controller(
             model.load_replay_buffer(str(buf_path))
         curve = [r for r in _read_curve(curve_path) if r["steps"] <= done]
     else:
-        model = algos.make_model(cfg.algo, vn, cfg.seed, J_STAR, total)
+        model = algos.make_model(cfg.algo, vn, cfg.seed, cfg.j_start, total)
         curve = []
     t_start = time.perf_counter()
     bar = ProgressBar(total, done, progress)

@@ -36,3 +36,25 @@ def test_sa_reevaluate_doubles_batch() -> None:
     sizes = []
     optimize(opt, obj, None, 0, callbacks=[lambda b: sizes.append(len(b.results))])
     assert sizes[0] == 4 and all(s == 8 for s in sizes[1:])
+
+
+def test_sa_x0_is_every_chains_first_proposal_then_it_walks_from_there() -> None:
+    import pytest
+
+    x0 = np.array([0.2, 0.3, 0.4])
+    opt = make_optimizer("sa", 3, seed=1, n_chains=4, n_steps=6, step0=0.05, x0=x0.tolist())
+    batches: list[np.ndarray] = []
+    optimize(opt, QuadraticObjective(), None, 0,
+             callbacks=[lambda b: batches.append(np.asarray(b.candidates))])  # fmt: skip
+    np.testing.assert_array_equal(batches[0], np.tile(x0, (4, 1)))
+    # Every chain started at x0 (feasible everywhere), so later proposals are small
+    # steps about the chains' states, not uniform draws over the box.
+    assert np.abs(batches[1] - x0).max() < 0.05 * 0.998 * 6
+    plain = make_optimizer("sa", 3, seed=1, n_chains=4, n_steps=6)
+    assert not np.allclose(plain.ask(), x0)
+    with pytest.raises(ValueError, match="x0 must have shape"):
+        make_optimizer("sa", 3, x0=[0.2, 0.3]).ask()
+    with pytest.raises(ValueError, match="x0 must have shape"):
+        make_optimizer("sa", 3, x0=[0.2, 0.3, 1.5]).ask()
+    with pytest.raises(ValueError, match="finite"):
+        make_optimizer("sa", 3, x0=[0.2, float("nan"), 0.4])

@@ -172,3 +172,22 @@ def test_resume_restores_the_saved_state_and_continues(tmp_path: Path) -> None:
     assert changed
     with pytest.raises(ValueError, match="another configuration"):
         train_controller(_cfg(tmp_path, "ppo", 640, seed=3), resume=True)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_centre_start_flies_half_of_every_weight(tmp_path: Path, algo: str) -> None:
+    """start="centre" (the from-scratch control): the untrained policy flies J = 0.5."""
+    run = train_controller(_cfg(tmp_path, algo, 320, start="centre"), resume=False)
+    start = [run.curve[0][f"j{k}"] for k in (1, 2, 3)]
+    np.testing.assert_allclose(start, 0.5, atol=1e-5)
+    ref = fly(run.config.env_id, heldout_trial_seeds(3), constant_controller((0.5, 0.5, 0.5)),
+              SMALL)  # fmt: skip
+    assert run.curve[0]["gamma"] == pytest.approx(ref.summary()["gamma"], abs=1e-5)
+    # A run directory of the other start is not resumed as this one.
+    with pytest.raises(ValueError, match="another configuration"):
+        train_controller(_cfg(tmp_path, algo, 320), resume=True)
+
+
+def test_an_unknown_start_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="start must be one of"):
+        _cfg(tmp_path, "ppo", 320, start="zero")
