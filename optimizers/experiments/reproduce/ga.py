@@ -20,11 +20,17 @@ and of the final weights (all runs pooled).
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from optimizers.experiments.reproduce import common
+from optimizers.experiments.reproduce.rundirs import recorded, run_key, run_path
+from optimizers.runs.replay import CachedObjective
+from optimizers.runs.rundir import RESULT, ResumeError, RunDir
 
 NAME = "ga"
 FILE = "ga"
@@ -46,6 +52,7 @@ def run_ga(
     *,
     optimizer: str = "ga",
     budget: int | None = None,
+    runs_dir: Path | None = None,
 ) -> dict[str, Any]:
     """One run of the paper's GA (or another optimiser) on a flock env, plus its held-out check.
 
@@ -62,15 +69,25 @@ def run_ga(
         desc: Progress-bar label.
         optimizer: Registry name ("ga", "cmaes", "sa", ...).
         budget: Episodes (needed by optimisers that do not stop by themselves).
+        runs_dir: Folder of resumable run directories, None = keep nothing. The
+            run is recorded in `runs_dir/<optimizer>-seed<S>-<hash of its key>/`
+            (optimizers.experiments.reproduce.rundirs): config.json (the key) at the
+            start, history.csv after every evaluated batch, result.json (this
+            dict) at the end. A finished run is read back without simulating; an
+            interrupted one is resumed by replay of its history (the same
+            result as an uninterrupted run, wall time aside).
 
     Returns:
         A JSON-ready dict: stop reason, per-generation records, best search
         fitness and weights, recommendation (raw and scaled), held-out result,
         initial and final population, evaluations, episodes, wall seconds.
-    """
-    from optimizers import FlockObjective, make_optimizer
 
-    timer = common.Timer()
+    Raises:
+        ValueError: If the run directory's config.json holds another key.
+        optimizers.runs.ResumeError: If its history does not replay.
+    """
+    from optimizers import FlockObjective
+
     model = "topological" if "Topological" in env_id else "metric"
     kwargs = {**settings.params, **settings.model_kwargs(model), **(env_kwargs or {})}
     border = settings.fitness_border or settings.borders[0]
@@ -78,16 +95,50 @@ def run_ga(
     hp: dict[str, Any] = {}
     if optimizer == "ga" and settings.generations is not None:
         hp["generations"] = settings.generations
+    args = (objective, settings, run_seed, optimizer, budget, hp, desc)
+    try:
+        if runs_dir is None:
+            return _run_one(*args, rundir=None)
+        key = run_key(env_id, objective, settings, run_seed, optimizer, budget, hp)
+        rundir = RunDir(run_path(runs_dir, key))
+        with rundir.lock():
+            if recorded(rundir, key, settings):
+                return rundir.read_json(RESULT)
+            # What the JSON file holds (NaN -> None, tuples -> lists), returned
+            # as well: a re-run that reads result.json back gets the same dict.
+            out: dict[str, Any] = json.loads(common.dumps(_run_one(*args, rundir=rundir)))
+            rundir.write_result(out)
+            return out
+    finally:
+        objective.close()
+
+
+def _run_one(
+    objective: Any,
+    settings: common.Settings,
+    run_seed: int,
+    optimizer: str,
+    budget: int | None,
+    hp: dict[str, Any],
+    desc: str,
+    *,
+    rundir: RunDir | None,
+) -> dict[str, Any]:
+    """The search (recorded in `rundir` if given), the held-out check, the run's dict."""
+    from optimizers import make_optimizer
+
+    timer = common.Timer()
+    border = objective.border
     opt: Any = make_optimizer(
         optimizer, objective.dim, objective.lower, objective.upper, run_seed, **hp
     )
-    res, initial = _search(
-        opt, objective, budget, run_seed, desc, settings.progress, optimizer == "ga"
+    res, initial, wall = _search(
+        opt, objective, budget, run_seed, desc, settings.progress, optimizer == "ga", rundir
     )
     out: dict[str, Any] = {
         "optimizer": optimizer,
-        "env_id": env_id,
-        "env_kwargs": kwargs,
+        "env_id": objective.env_id,
+        "env_kwargs": dict(objective.env_kwargs),
         "fitness_border": border,
         "budget": budget,
         "seed": run_seed,
@@ -113,8 +164,7 @@ def run_ga(
         out["x"] = np.asarray(res.x).tolist()
         out["J"] = common.scaled(res.x)
         out["heldout"] = _heldout(objective, res, run_seed, settings, border)
-    objective.close()
-    out["wall_seconds"] = timer.seconds
+    out["wall_seconds"] = timer.seconds if wall is None else wall()
     return out
 
 
@@ -126,10 +176,19 @@ def _search(
     desc: str,
     progress: bool,
     is_ga: bool,
-) -> tuple[Any, dict[str, Any]]:
-    """The search (no held-out trials), and the GA's population right after initialisation."""
+    rundir: RunDir | None,
+) -> tuple[Any, dict[str, Any], Callable[[], float] | None]:
+    """The search (no held-out trials), the GA's population right after initialisation.
+
+    With `rundir`, every evaluation goes through a `CachedObjective`: recorded
+    rows are replayed, the rest simulated and appended to history.csv. The
+    third value is then the run's wall clock over all its sessions.
+    """
     from optimizers import optimize
 
+    target = objective
+    if rundir is not None:
+        target = CachedObjective(objective, rundir, opt.name, source=opt)
     initial: dict[str, Any] = {}
     bar = common.progress_bar(0, desc, progress)
 
@@ -141,10 +200,13 @@ def _search(
             initial["fitness"] = f.tolist()
 
     try:
-        res = optimize(opt, objective, budget, run_seed, callbacks=[callback], heldout_trials=0)
+        res = optimize(opt, target, budget, run_seed, callbacks=[callback], heldout_trials=0)
+    except ResumeError as exc:
+        assert rundir is not None  # only a CachedObjective raises it
+        raise ResumeError(f"{rundir.path}: {exc} (delete that folder to recompute it)") from exc
     finally:
         bar.close()
-    return res, initial
+    return res, initial, None if rundir is None else target.wall_seconds
 
 
 def _heldout(

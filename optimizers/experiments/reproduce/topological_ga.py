@@ -21,6 +21,25 @@ R^3(n), FC and breaking-up with Wilson intervals, and Gamma(r), g(r) of the
 final states, beside those of the paper's optimal metric flock,
 J = (0.190, 0.895, 1) on `settings.side` trials (the metric model's SPEC reading
 or the metric env kwargs given).
+
+Resume. Every GA and baseline run is recorded as it goes in a run directory
+`<out>/runs/topological_ga/<optimizer>-seed<S>-<hash>/` (`ga.run_ga` with
+`runs_dir`; the run directories of optimizers.runs.rundir): config.json holds
+the run's key (`rundirs.run_key`: optimiser, hyperparameters, seed, budget, env
+kwargs and resolved model parameters, fitness border and trials, held-out
+trials and borders), history.csv every evaluated batch, result.json the
+finished run. Re-running the same command reads the finished runs back,
+resumes an interrupted one by replaying its history, and computes only what
+is missing; its payload equals an uninterrupted run's (wall times aside). A
+run with other settings has another key, hence another directory, and is
+computed afresh (nothing is deleted; switching back reuses the old one); a
+directory whose config.json disagrees with its key is refused, naming the
+fields. The commit is recorded in config.json but is not part of the key: a
+code change that alters a run's numbers makes an interrupted run's replay
+fail (optimizers.runs.ResumeError, naming the folder), and a finished run is
+read back as it was; delete `<out>/runs/topological_ga/` (or bump
+`rundirs.RUN_FORMAT`) to recompute. The best optimum's and the metric
+optimum's trials are re-simulated on every run (seeded: the same numbers).
 """
 
 from __future__ import annotations
@@ -40,6 +59,9 @@ from optimizers.experiments.reproduce.topological import weight_order
 
 NAME = "topological-ga"
 FILE = "topological_ga"
+
+#: Folder of `<out>` holding the run directories (one folder per target FILE).
+RUNS = "runs"
 
 #: The reading the GA runs on unless the command line names a topological one.
 DEFAULT_READING: dict[str, Any] = {"reading": "collision-free"}
@@ -73,10 +95,14 @@ def _searches(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[tuple[int, Any]]]:
     """The GA runs (or those of `settings.ga_from`) and the baselines at each GA's budget.
 
+    Each run is recorded in, and resumed or read back from, its run directory
+    under `<out>/runs/topological_ga/` (the module docstring).
+
     Returns:
         (GA runs made here, baseline runs, (seed, earlier GA run or None) per GA seed).
     """
     runs, baselines = [], []
+    runs_dir = settings.out / RUNS / FILE
     if settings.ga_from is not None:
         # The GA runs of an earlier file: only the baselines run, at their budgets.
         loaded = json.loads(Path(settings.ga_from).read_text())["runs"]
@@ -85,7 +111,14 @@ def _searches(
         todo = [(settings.seed + r, None) for r in range(settings.ga_runs)]
     for seed, earlier in todo:
         if earlier is None:
-            ga = run_ga("Flock-Topological-v0", settings, seed, ov, desc=f"topo GA seed {seed}")
+            ga = run_ga(
+                "Flock-Topological-v0",
+                settings,
+                seed,
+                ov,
+                desc=f"topo GA seed {seed}",
+                runs_dir=runs_dir,
+            )
             if ga["J"] is not None:
                 ga["weight_order"] = weight_order(ga["J"])
             runs.append(ga)
@@ -100,6 +133,7 @@ def _searches(
                 desc=f"topo {name} seed {seed}",
                 optimizer=name,
                 budget=max(int(ga["episodes"]), 1),
+                runs_dir=runs_dir,
             )
             if b["J"] is not None:
                 b["weight_order"] = weight_order(b["J"])
