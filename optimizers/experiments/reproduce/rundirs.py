@@ -75,9 +75,9 @@ def recorded(rundir: RunDir, key: dict[str, Any], settings: common.Settings) -> 
             a hash collision), naming each field that differs.
     """
     if not rundir.exists():
-        rundir.write_config(
-            {"key": key, "command": settings.command, "git_commit": common.start_commit()}
-        )
+        # "meta" as in the targets' JSON: what started the run, not part of the key.
+        meta = {"command": settings.command, "git_commit": common.start_commit()}
+        rundir.write_config({"key": key, "meta": meta})
         return False
     old = rundir.read_config().get("key", {})
     diff = [f"{k}={old.get(k)!r}, not {key.get(k)!r}" for k in sorted(set(old) | set(key))

@@ -85,6 +85,11 @@ def _search_rows(run_dir: Path) -> list[str]:
     return (run_dir / "history.csv").read_text().splitlines()[1:]
 
 
+def _asks(run_dir: Path) -> int:
+    """The asks of a run's search (one FlockObjective.evaluate call each at these sizes)."""
+    return len({row.split(",")[2] for row in _search_rows(run_dir)})
+
+
 def test_every_run_is_recorded_in_its_run_directory(finished: tuple[Path, dict]) -> None:
     out, payload = finished
     for r in [*payload["runs"], *payload["baselines"]]:
@@ -120,6 +125,40 @@ def test_a_rerun_computes_only_what_an_interruption_lost(
     assert _strip(again) == _strip(finished[1])
     files = [json.loads((d / "topological_ga.json").read_text()) for d in (finished[0], copy)]
     assert _strip(files[0]) == _strip(files[1])
+
+
+def test_a_run_killed_mid_search_resumes_where_it_stopped(
+    finished: tuple[Path, dict], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A Ctrl-C half-way through GA seed 1's search (after GA seed 0 and SA
+    # seed 0 finished; one simulation call per ask), then the same command again.
+    out = tmp_path / "out"
+    asks = [_asks(_run_dir(finished[0], n)) for n in ("ga-seed0", "sa-seed0", "ga-seed1")]
+    kill = asks[0] + asks[1] + asks[2] // 2
+    evaluate, calls = FlockObjective.evaluate, [0]
+
+    def interrupted(self: FlockObjective, *a: Any, **k: Any) -> Any:
+        calls[0] += 1
+        if calls[0] == kill:
+            raise KeyboardInterrupt
+        return evaluate(self, *a, **k)
+
+    monkeypatch.setattr(FlockObjective, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        topological_ga.run(_settings(out))
+    monkeypatch.setattr(FlockObjective, "evaluate", evaluate)
+    assert not (out / "topological_ga.json").exists()
+    ga1 = _run_dir(out, "ga-seed1")
+    assert not (ga1 / "result.json").exists()
+    recorded = len(_search_rows(ga1))
+    assert recorded > 0
+    total = sum(r["evaluations"] for r in [*finished[1]["runs"], *finished[1]["baselines"]])
+    before = sum(len(_search_rows(_run_dir(out, n))) for n in ("ga-seed0", "sa-seed0"))
+    seen = _count(monkeypatch)
+    again = topological_ga.run(_settings(out))
+    assert sorted(seen["runs"]) == [("ga", 1), ("sa", 1)]
+    assert seen["candidates"] == total - before - recorded
+    assert _strip(again) == _strip(finished[1])
 
 
 def test_a_changed_setting_does_not_reuse_a_stale_run(
