@@ -15,6 +15,16 @@ held-out trials, with paired tests, learning curves and J(t) figures:
 
 compare writes OUT/compare.json, OUT/compare.md, OUT/learning_curves.png and
 OUT/j_t_<run>.png (the trained policy's J(t) over held-out episodes).
+
+Is the policy's gain feedback or a schedule? `open-loop` flies a trained run's
+policy on the held-out trials, then replays its weights without reading the
+flock: "schedule" gives every trial the trial-mean J(t) of step t,
+"other trial's J(t)" gives trial i the recorded J(t) of trial i + 1 (mod M),
+"mean J" holds the policy's mean weights constant; all paired with J* and
+with the policy itself on the same trials:
+
+    python examples/rl_controller.py open-loop --run runs/rl-controller/ppo \
+        --out runs/rl-controller/open-loop
 """
 
 from __future__ import annotations
@@ -101,6 +111,58 @@ def cmd_compare(a: argparse.Namespace) -> int:
     return 0
 
 
+def replay_controller(actions: np.ndarray) -> Any:
+    """callable(obs) -> the recorded weights of the next step (T, M, K): no feedback."""
+    step = iter(range(actions.shape[0]))
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        return np.asarray(actions[next(step)], dtype=np.float64)
+
+    return act
+
+
+def cmd_open_loop(a: argparse.Namespace) -> int:
+    cfg = _config(a.run)
+    if cfg.algo == "ppo-agent":
+        raise SystemExit("open-loop replays shared-J policies (ppo, sac), not ppo-agent")
+    seeds = heldout_trial_seeds(cfg.heldout_trials if a.trials is None else a.trials)
+    kw = dict(cfg.env_kwargs)
+    run = train_controller(cfg, progress=None)  # finished: loads, does not train
+    pol = evaluate(cfg, run.model, run.vecnormalize, seeds, record=True)
+    assert pol.actions is not None
+    acts = pol.actions.astype(np.float64)  # (T, M, K)
+    T, M, _ = acts.shape
+    ref = fly("Flock-Metric-v0", seeds, constant_controller(J_STAR), kw)
+    mean_j = acts.reshape(-1, acts.shape[-1]).mean(axis=0)
+    flights = {
+        "policy (closed loop)": pol,
+        "schedule: trial-mean J(t)": fly(cfg.env_id, seeds, replay_controller(
+            np.broadcast_to(acts.mean(axis=1, keepdims=True), acts.shape)), kw),
+        "other trial's J(t)": fly(cfg.env_id, seeds, replay_controller(
+            np.roll(acts, -1, axis=1)), kw),
+        "mean J (constant)": fly(cfg.env_id, seeds, constant_controller(mean_j), kw),
+    }  # fmt: skip
+    rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary()}}
+    for name, fl in flights.items():
+        rows[name] = {**fl.summary(), "paired_vs_J*": paired_test(fl, ref),
+                      "paired_vs_policy": paired_test(fl, pol)}  # fmt: skip
+    rows["mean J (constant)"]["J"] = mean_j.tolist()
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "open_loop.json").write_text(json.dumps(
+        {"run": str(a.run), "trials": M, "steps": T, "rows": rows}, indent=1))  # fmt: skip
+    lines = [f"{a.run}: {M} held-out trials, {T} steps", "",
+             "| controller | gamma(1) +- SE | FC | break-up | diff vs J* +- SE (t p) "
+             "| diff vs the policy +- SE (t p) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for name, r in rows.items():
+        cells = [f"{r[k]['diff']:+.4f} +- {r[k]['diff_sem']:.4f} ({r[k]['t_p']:.2g})"
+                 if k in r else "-" for k in ("paired_vs_J*", "paired_vs_policy")]  # fmt: skip
+        lines.append(f"| {name} | {r['gamma']:.4f} +- {r['gamma_sem']:.4f} | {r['fc']:.3f} | "
+                     f"{r['breakup']:.3f} | {cells[0]} | {cells[1]} |")  # fmt: skip
+    (a.out / "open_loop.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def run_curve(path: Path) -> list[dict[str, float]]:
     from optimizers.rl.controller.train import _read_curve
 
@@ -153,8 +215,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--runs", required=True, help="comma-separated run directories")
     c.add_argument("--trials", type=int, default=None, help="default: the runs' held-out trials")
     c.add_argument("--out", type=Path, default=Path("runs/rl-controller"))
+    o = sub.add_parser("open-loop", help="replay a trained policy's J(t) without feedback")
+    o.add_argument("--run", type=Path, required=True, help="a trained ppo or sac run directory")
+    o.add_argument("--trials", type=int, default=None, help="default: the run's held-out trials")
+    o.add_argument("--out", type=Path, default=Path("runs/rl-controller/open-loop"))
     a = ap.parse_args(argv)
-    return cmd_train(a) if a.cmd == "train" else cmd_compare(a)
+    commands = {"train": cmd_train, "compare": cmd_compare, "open-loop": cmd_open_loop}
+    return commands[a.cmd](a)
 
 
 if __name__ == "__main__":

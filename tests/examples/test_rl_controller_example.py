@@ -34,3 +34,36 @@ def test_rl_controller_example(tmp_path: Path) -> None:
         assert (tmp_path / "cmp" / f"j_t_{name}.png").stat().st_size > 0
     assert (tmp_path / "cmp" / "learning_curves.png").stat().st_size > 0
     assert "| J* (constant; objective " in (tmp_path / "cmp" / "compare.md").read_text()
+    # open-loop: the policy's own recorded J(t), replayed, is the policy itself (the
+    # env is deterministic given the weights), so its row must equal the policy's.
+    out = tmp_path / "open"
+    assert ex.main(["open-loop", "--run", str(tmp_path / "ppo"), "--out", str(out)]) == 0
+    rows = json.loads((out / "open_loop.json").read_text())["rows"]
+    assert set(rows) == {"J*", "policy (closed loop)", "schedule: trial-mean J(t)",
+                         "other trial's J(t)", "mean J (constant)"}  # fmt: skip
+    assert rows["policy (closed loop)"]["gamma"] == pytest.approx(rec["rows"]["ppo"]["gamma"])
+    assert len(rows["mean J (constant)"]["J"]) == 3
+
+
+def test_replaying_a_recorded_policy_gives_the_same_flight() -> None:
+    """The replay controller reproduces a flight from its recorded weights, step by step."""
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location("rl_controller", EXAMPLES / "rl_controller.py")
+    assert spec is not None and spec.loader is not None
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    kw = {"n_agents": 12, "n_samples": 4}
+    seeds = [5, 6, 7]
+    rng = np.random.default_rng(0)
+
+    def noisy(obs: np.ndarray) -> np.ndarray:
+        # float32 values, as a policy gives: the recorded actions (float32) are exact.
+        return rng.uniform(0.2, 0.9, size=(obs.shape[0], 3)).astype(np.float32)
+
+    first = ex.fly("Flock-Metric-v0", seeds, noisy, kw, record=True)
+    again = ex.fly("Flock-Metric-v0", seeds, ex.replay_controller(first.actions), kw)
+    np.testing.assert_array_equal(again.gamma, first.gamma)
+    rolled = ex.fly("Flock-Metric-v0", seeds,
+                    ex.replay_controller(np.roll(first.actions, -1, axis=1)), kw)  # fmt: skip
+    assert not np.array_equal(rolled.gamma, first.gamma)
