@@ -20,8 +20,10 @@ Is the policy's gain feedback or a schedule? `open-loop` flies a trained run's
 policy on the held-out trials, then replays its weights without reading the
 flock: "schedule" gives every trial the trial-mean J(t) of step t,
 "other trial's J(t)" gives trial i the recorded J(t) of trial i + 1 (mod M),
-"mean J" holds the policy's mean weights constant; all paired with J* and
-with the policy itself on the same trials:
+"mean J" holds the policy's mean weights constant, and each `--switch-at T`
+(s) adds a two-phase protocol that uses no policy: J* until T, then pure
+alignment (0.001, 0.999, 0.001); all paired with J* and with the policy
+itself on the same trials:
 
     python examples/rl_controller.py open-loop --run runs/rl-controller/ppo \
         --out runs/rl-controller/open-loop
@@ -121,6 +123,18 @@ def replay_controller(actions: np.ndarray) -> Any:
     return act
 
 
+#: The second phase of a two-phase protocol: alignment only (inside the squash range).
+ALIGN_ONLY = (0.001, 0.999, 0.001)
+
+
+def two_phase(J: Sequence[float], steps: int, switch_step: int, M: int) -> np.ndarray:
+    """(steps, M, K) weights: J before step `switch_step`, ALIGN_ONLY from it on."""
+    acts = np.empty((steps, M, len(J)))
+    acts[:switch_step] = J
+    acts[switch_step:] = ALIGN_ONLY
+    return acts
+
+
 def cmd_open_loop(a: argparse.Namespace) -> int:
     cfg = _config(a.run)
     if cfg.algo == "ppo-agent":
@@ -142,6 +156,17 @@ def cmd_open_loop(a: argparse.Namespace) -> int:
             np.roll(acts, -1, axis=1)), kw),
         "mean J (constant)": fly(cfg.env_id, seeds, constant_controller(mean_j), kw),
     }  # fmt: skip
+    import gymnasium as gym
+
+    params = gym.make(cfg.env_id, **kw).unwrapped.params  # type: ignore[attr-defined]
+    dt = params.sample_every / params.frame_rate  # s per env step
+    for t in a.switch_at:
+        k = round(t / dt)
+        if not 0 <= k <= T:
+            raise SystemExit(f"--switch-at {t}: must lie in [0, {T * dt:g}] s")
+        flights[f"J* until {t:g} s, then alignment only"] = fly(
+            cfg.env_id, seeds, replay_controller(two_phase(J_STAR, T, k, M)), kw
+        )
     rows: dict[str, Any] = {"J*": {"J": list(J_STAR), **ref.summary()}}
     for name, fl in flights.items():
         rows[name] = {**fl.summary(), "paired_vs_J*": paired_test(fl, ref),
@@ -219,6 +244,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     o.add_argument("--run", type=Path, required=True, help="a trained ppo or sac run directory")
     o.add_argument("--trials", type=int, default=None, help="default: the run's held-out trials")
     o.add_argument("--out", type=Path, default=Path("runs/rl-controller/open-loop"))
+    o.add_argument(
+        "--switch-at",
+        type=float,
+        action="append",
+        default=[],
+        help="add the protocol J* until T s, then alignment only (repeatable)",
+    )
     a = ap.parse_args(argv)
     commands = {"train": cmd_train, "compare": cmd_compare, "open-loop": cmd_open_loop}
     return commands[a.cmd](a)

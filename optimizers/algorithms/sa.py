@@ -22,10 +22,8 @@ Acceptance (Metropolis, maximisation):
 Start: a chain without a feasible state proposes a uniform draw in the box
 each step until one is feasible; it then starts its Metropolis walk (so the
 batch size stays n_chains and no loop is unbounded). With `x0`, every
-chain's first proposal is x0 instead (n_chains evaluations of the same
-point on different seeds); a chain for which it is infeasible goes on with
-uniform draws. Use a small step0 with x0 for a local search about it (e.g.
-0.05, the sigma0 of CMA-ES from J* in docs/COMPARISON.md).
+chain's first proposal is x0 (then uniform draws where it is infeasible);
+with a small step0 (e.g. 0.05) this is a local search about x0.
 
 Noise: the current state's fitness is the one measured when it was accepted.
 With `reevaluate=True` each step also re-evaluates the current states on the
@@ -85,8 +83,7 @@ class SAParams(Params):
         step0: Initial proposal std as a fraction of the box width (0.2).
         step_min: Smallest proposal std, same units (0.01).
         reevaluate: Re-evaluate current states with each step's seeds (False).
-        x0: The chains' first proposal (d,), inside the box; None (the default)
-            means uniform draws.
+        x0: The chains' first proposal (d,) in the box; None: uniform draws.
     """
 
     n_chains: int = 8
@@ -108,11 +105,10 @@ class SAParams(Params):
         self._set("step_min", check_float("step_min", self.step_min, 0.0, self.step0))
         if not isinstance(self.reevaluate, bool):
             raise ValueError(f"reevaluate must be a bool, got {self.reevaluate!r}")
-        if self.x0 is not None:
-            x0 = np.asarray(self.x0, dtype=np.float64)
-            if x0.ndim != 1 or not np.all(np.isfinite(x0)):
-                raise ValueError(f"x0 must be a sequence of d finite numbers, got {self.x0!r}")
-            self._set("x0", tuple(x0.tolist()))
+        x0 = np.asarray(self.x0 if self.x0 is not None else [0.0], dtype=np.float64)
+        if x0.ndim != 1 or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be a sequence of d finite numbers, got {self.x0!r}")
+        self._set("x0", None if self.x0 is None else tuple(x0.tolist()))
 
     @property
     def steps(self) -> int:
@@ -182,11 +178,8 @@ class SimulatedAnnealing(Optimizer):
 
     def _init(self) -> SAState:
         self.phase = "anneal"
-        x0 = self.params.x0
-        if x0 is not None and (
-            len(x0) != self.dim or np.any(np.asarray(x0) < self.lower)
-            or np.any(np.asarray(x0) > self.upper)
-        ):  # fmt: skip
+        x0 = np.asarray(self.params.x0 if self.params.x0 is not None else self.lower)
+        if x0.shape != (self.dim,) or np.any(x0 < self.lower) or np.any(x0 > self.upper):
             raise ValueError(f"x0 must have shape ({self.dim},) and lie in the bounds")
         return SAState.initial(self.params.n_chains, self.dim)
 

@@ -37,10 +37,16 @@ def test_rl_controller_example(tmp_path: Path) -> None:
     # open-loop: the policy's own recorded J(t), replayed, is the policy itself (the
     # env is deterministic given the weights), so its row must equal the policy's.
     out = tmp_path / "open"
-    assert ex.main(["open-loop", "--run", str(tmp_path / "ppo"), "--out", str(out)]) == 0
+    argv = ["open-loop", "--run", str(tmp_path / "ppo"), "--out", str(out),
+            "--switch-at", "0.2", "--switch-at", "0.4"]  # fmt: skip
+    assert ex.main(argv) == 0
     rows = json.loads((out / "open_loop.json").read_text())["rows"]
     assert set(rows) == {"J*", "policy (closed loop)", "schedule: trial-mean J(t)",
-                         "other trial's J(t)", "mean J (constant)"}  # fmt: skip
+                         "other trial's J(t)", "mean J (constant)",
+                         "J* until 0.2 s, then alignment only",
+                         "J* until 0.4 s, then alignment only"}  # fmt: skip
+    with pytest.raises(SystemExit, match="switch-at"):
+        ex.main([*argv[:5], "--switch-at", "9"])
     assert rows["policy (closed loop)"]["gamma"] == pytest.approx(rec["rows"]["ppo"]["gamma"])
     assert len(rows["mean J (constant)"]["J"]) == 3
 
@@ -67,3 +73,7 @@ def test_replaying_a_recorded_policy_gives_the_same_flight() -> None:
     rolled = ex.fly("Flock-Metric-v0", seeds,
                     ex.replay_controller(np.roll(first.actions, -1, axis=1)), kw)  # fmt: skip
     assert not np.array_equal(rolled.gamma, first.gamma)
+    # The two-phase protocol: J before the switch step, alignment only from it on.
+    acts = ex.two_phase((0.2, 0.5, 0.9), 4, 1, 3)
+    np.testing.assert_array_equal(acts[0], np.tile((0.2, 0.5, 0.9), (3, 1)))
+    np.testing.assert_array_equal(acts[1:], np.broadcast_to(ex.ALIGN_ONLY, (3, 3, 3)))
