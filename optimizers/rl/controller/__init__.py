@@ -7,7 +7,9 @@ the flock's observation every 0.1 s and sets the weights for the next step.
 - vecenv: the flock's native vector env as an SB3 VecEnv, and VecNormalize
   with statistics pooled over agents for the per-agent observation;
 - algos: the three learners (PPO shared J, PPO per agent through
-  optimizers.rl.shared_policy.SharedAgentPolicy, SAC shared J), started at J*;
+  optimizers.rl.shared_policy.SharedAgentPolicy, SAC shared J), started at J*
+  or at the box's centre;
+- config: ControllerConfig, one run's settings (its start among them);
 - heldout: J*, the held-out seeds, flying a controller on them, paired tests;
 - train: the training loop with held-out evaluations every N steps and
   checkpoints that resume (model, optimiser, VecNormalize, replay buffer);
