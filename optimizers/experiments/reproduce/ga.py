@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from optimizers.experiments.reproduce import common
-from optimizers.experiments.reproduce.rundirs import recorded, run_key, run_path
+from optimizers.experiments.reproduce.rundirs import RUNS, recorded, run_key, run_path
 from optimizers.runs.replay import CachedObjective
 from optimizers.runs.rundir import RESULT, ResumeError, RunDir
 
@@ -248,8 +248,16 @@ def run(settings: common.Settings) -> dict[str, Any]:
     """
     timer = common.Timer()
     stem = settings.stem(FILE)
+    # Each run recorded in <out>/runs/ga/ as it goes: a re-run reads finished runs back
+    # and resumes an interrupted one (`run_ga`'s runs_dir).
     runs = [
-        run_ga("Flock-Metric-v0", settings, settings.seed + r, desc=f"GA run {r + 1}")
+        run_ga(
+            "Flock-Metric-v0",
+            settings,
+            settings.seed + r,
+            desc=f"GA run {r + 1}",
+            runs_dir=settings.out / RUNS / FILE,
+        )
         for r in range(settings.ga_runs)
     ]
     ok = [i for i, r in enumerate(runs) if r["heldout"] is not None]

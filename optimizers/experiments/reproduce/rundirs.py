@@ -19,7 +19,10 @@ from typing import Any
 from optimizers.experiments.reproduce import common
 from optimizers.runs.rundir import RunDir
 
-__all__ = ["RUN_FORMAT", "key_hash", "recorded", "run_key", "run_path"]
+__all__ = ["RUNS", "RUN_FORMAT", "key_hash", "recorded", "run_key", "run_path"]
+
+#: The folder under a target's --out that holds its run directories (`<out>/runs/<FILE>/`).
+RUNS = "runs"
 
 #: Version of a run directory's key (`run_key`): bump it when `run_ga`
 #: computes or records a run differently, so that no older result.json is reused.

@@ -54,14 +54,12 @@ from flock_env import measures
 from optimizers.experiments.reproduce import common
 from optimizers.experiments.reproduce.ga import run_ga
 from optimizers.experiments.reproduce.optimal_metric import summarise
+from optimizers.experiments.reproduce.rundirs import RUNS
 from optimizers.experiments.reproduce.structure import RADII
 from optimizers.experiments.reproduce.topological import weight_order
 
 NAME = "topological-ga"
 FILE = "topological_ga"
-
-#: Folder of `<out>` holding the run directories (one folder per target FILE).
-RUNS = "runs"
 
 #: The reading the GA runs on unless the command line names a topological one.
 DEFAULT_READING: dict[str, Any] = {"reading": "collision-free"}
