@@ -146,6 +146,15 @@ def cmd_open_loop(a: argparse.Namespace) -> int:
     assert pol.actions is not None
     acts = pol.actions.astype(np.float64)  # (T, M, K)
     T, M, _ = acts.shape
+    import gymnasium as gym
+
+    # The switch times as steps, checked before the other flights are flown.
+    params = gym.make(cfg.env_id, **kw).unwrapped.params  # type: ignore[attr-defined]
+    dt = params.sample_every / params.frame_rate  # s per env step
+    switches = [(t, round(t / dt)) for t in a.switch_at]
+    for t, k in switches:
+        if not 0 <= k <= T:
+            raise SystemExit(f"--switch-at {t}: must lie in [0, {T * dt:g}] s")
     ref = fly("Flock-Metric-v0", seeds, constant_controller(J_STAR), kw)
     mean_j = acts.reshape(-1, acts.shape[-1]).mean(axis=0)
     flights = {
@@ -156,14 +165,7 @@ def cmd_open_loop(a: argparse.Namespace) -> int:
             np.roll(acts, -1, axis=1)), kw),
         "mean J (constant)": fly(cfg.env_id, seeds, constant_controller(mean_j), kw),
     }  # fmt: skip
-    import gymnasium as gym
-
-    params = gym.make(cfg.env_id, **kw).unwrapped.params  # type: ignore[attr-defined]
-    dt = params.sample_every / params.frame_rate  # s per env step
-    for t in a.switch_at:
-        k = round(t / dt)
-        if not 0 <= k <= T:
-            raise SystemExit(f"--switch-at {t}: must lie in [0, {T * dt:g}] s")
+    for t, k in switches:
         flights[f"J* until {t:g} s, then alignment only"] = fly(
             cfg.env_id, seeds, replay_controller(two_phase(J_STAR, T, k, M)), kw
         )

@@ -182,3 +182,21 @@ def test_a_run_directory_with_another_key_is_refused(copy: Path) -> None:
     config.write_text(json.dumps(recorded))
     with pytest.raises(ValueError, match=r"sa-seed0-.*other settings \(trials=99, not 2\)"):
         topological_ga.run(_settings(copy))
+
+
+def test_a_rerun_of_the_metric_ga_target_reads_its_runs_back(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The metric ga target records its GA runs the same way (<out>/runs/ga/)."""
+    first = ga.run(_settings(tmp_path))
+    dirs = sorted((tmp_path / topological_ga.RUNS / ga.FILE).glob("ga-seed*"))
+    assert [d.name.split("-")[1] for d in dirs] == ["seed0", "seed1"]
+    assert all((d / "result.json").is_file() for d in dirs)
+
+    def no_search(*a: Any, **k: Any) -> Any:
+        raise AssertionError("a finished GA run was computed again")
+
+    monkeypatch.setattr(ga, "_run_one", no_search)
+    again = ga.run(_settings(tmp_path))
+    assert _strip(again["runs"]) == _strip(first["runs"])
+    assert again["best_run"] == first["best_run"]
