@@ -54,7 +54,9 @@ import math
 
 import numba
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from flock_env import _grid, _measure, _threads
 
@@ -63,12 +65,33 @@ from flock_env import _grid, _measure, _threads
 _FAST = {"reassoc", "contract"}
 
 #: Option codes, the layout of the int64 array `opt` passed to the drivers.
-#: O_R0_BITS: the bits of R0^2 (m^2) read as int64 (see `_min_bits`).
+#: O_R0_BITS: the bits of R0^2 (m^2) read as int64 (see `_bits_of`).
 #: O_SEQ: 1 for the sequential update scheme (velocities read as they are at each
 #: agent's turn), else 0.
 O_MODEL, O_NC, O_NEAREST, O_SPEED, O_SEP, O_GRID, O_R0_BITS, O_SEQ = 0, 1, 2, 3, 4, 5, 6, 7
 #: The layout of the float64 array `prm`: R (m), R0 (m), eta.
 P_R, P_R0, P_ETA = 0, 1, 2
+
+
+@intrinsic
+def _bits_of(typingctx, x):  # type: ignore[no-untyped-def]
+    """The bits of a float64 read as an int64 (a register move).
+
+    Non-negative doubles order as their bits read as int64, and an integer
+    minimum vectorises where a floating-point one (NaN rules) does not: the
+    squared distances are compared by their bits.
+    """
+    if not isinstance(x, types.Float):
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+#: The bits of +inf read as int64: above those of every finite non-negative double.
+_INF_BITS = int(np.array(np.inf).view(np.int64))
 
 
 @njit(inline="always")
@@ -215,19 +238,26 @@ def _metric_sums_run(
     R2: float,
     ra: np.ndarray,
     rb: np.ndarray,
+    ia: int,
+    ib: int,
 ) -> tuple[
     tuple[float, float, float, float, float, float, float, float],
     tuple[float, float, float, float, float, float, float, float],
+    int,
+    int,
 ]:
     """Sums over the j in j0..j1-1 with r < R (N_i, i included) of two agents at once.
 
     x .. sp: (n,) positions (m), velocities (m per frame) and speeds of the agents
     searched; pa, pb: the positions (m) of the two agents a and b served (the
-    same twice for one agent). Writes ra[j], rb[j] = r_aj^2, r_bj^2 (m^2). Returns
-    for a and for b (count, sum dx, sum dy, sum dz, sum vx, sum vy, sum vz,
-    sum |V_j|). One vectorised pass: the selection is a 0/1 weight rather than a
+    same twice for one agent), at places ia, ib of the run. Writes ra[j], rb[j] =
+    r_aj^2, r_bj^2 (m^2). Returns for a and for b (count, sum dx, sum dy, sum dz,
+    sum vx, sum vy, sum vz, sum |V_j|), then for a and for b the bits
+    (`_bits_of`) of the smallest r^2 over the j other than itself (+inf's bits if
+    none). One vectorised pass: the selection is a 0/1 weight rather than a
     branch, and the two agents share the loads of j (register blocking, about
-    1.2x faster than one agent per pass).
+    1.2x faster than one agent per pass). The minimum is taken in the same pass
+    (a separate pass over the row cost about 7 % of a frame).
     """
     xa, ya, za = pa
     xb, yb, zb = pb
@@ -247,6 +277,8 @@ def _metric_sums_run(
     b5 = 0.0
     b6 = 0.0
     b7 = 0.0
+    ma = _INF_BITS
+    mb = _INF_BITS
     for j in range(j0, j1):
         xj = x[j]
         yj = y[j]
@@ -260,6 +292,8 @@ def _metric_sums_run(
         dz = zj - za
         d2 = dx * dx + dy * dy + dz * dz
         ra[j] = d2
+        m = _bits_of(d2) if j != ia else _INF_BITS
+        ma = m if m < ma else ma
         w = 1.0 if d2 < R2 else 0.0
         a0 += w
         a1 += w * dx
@@ -274,6 +308,8 @@ def _metric_sums_run(
         dz = zj - zb
         d2 = dx * dx + dy * dy + dz * dz
         rb[j] = d2
+        m = _bits_of(d2) if j != ib else _INF_BITS
+        mb = m if m < mb else mb
         w = 1.0 if d2 < R2 else 0.0
         b0 += w
         b1 += w * dx
@@ -283,39 +319,47 @@ def _metric_sums_run(
         b5 += w * vj
         b6 += w * wj
         b7 += w * sj
-    return (a0, a1, a2, a3, a4, a5, a6, a7), (b0, b1, b2, b3, b4, b5, b6, b7)
+    return (a0, a1, a2, a3, a4, a5, a6, a7), (b0, b1, b2, b3, b4, b5, b6, b7), ma, mb
 
 
 @njit(inline="always")
-def _min_bits(bits: np.ndarray, j0: int, j1: int, m: int) -> int:
-    """min(m, bits[j0:j1]): the smallest of squared distances given by their bits.
+def _min_bits2(ba: np.ndarray, bb: np.ndarray, n: int, ia: int, ib: int) -> tuple[int, int]:
+    """The smallest of ba[:n] and of bb[:n] (bits read as int64), their own entries ia, ib excluded.
 
-    Non-negative doubles order as their bit patterns read as int64, and an integer
-    minimum vectorises where a floating-point one (NaN rules) does not.
+    Both rows in one pass (bound by the latency of the running minima); the own
+    entries are set to +inf.
     """
-    for j in range(j0, j1):
-        v = bits[j]
-        m = v if v < m else m
-    return m
+    ba[ia] = _INF_BITS
+    bb[ib] = _INF_BITS
+    ma = _INF_BITS
+    mb = _INF_BITS
+    for j in range(n):
+        va = ba[j]
+        vb = bb[j]
+        ma = va if va < ma else ma
+        mb = vb if vb < mb else mb
+    return ma, mb
 
 
 @njit(inline="always")
-def _first_at(bits: np.ndarray, j0: int, j1: int, v: int, k: int, label=None) -> int:
-    """min(k, the lowest label[j] (or j) over j0 <= j < j1 with bits[j] == v).
+def _first_at2(
+    ba: np.ndarray, bb: np.ndarray, j0: int, j1: int, va: int, vb: int, k: int, label=None
+) -> tuple[int, int]:
+    """For rows a and b: min(k, the lowest label[j] (or j), j0 <= j < j1, with bits[j] == v).
 
     Branch-free (an integer minimum, which vectorises), unlike a search that
-    stops at the first match.
+    stops at the first match; both rows in one pass, as the pass is bound by the
+    latency of its running minima (two rows cost about what one does).
     """
-    big = k
+    ka = k
+    kb = k
     for j in range(j0, j1):
         lj = j if label is None else label[j]
-        c = lj if bits[j] == v else big
-        k = c if c < k else k
-    return k
-
-
-#: The bits of +inf read as int64: above those of every finite non-negative double.
-_INF_BITS = int(np.array(np.inf).view(np.int64))
+        ca = lj if ba[j] == va else k
+        cb = lj if bb[j] == vb else k
+        ka = ca if ca < ka else ka
+        kb = cb if cb < kb else kb
+    return ka, kb
 
 
 @njit(inline="always")
@@ -426,27 +470,35 @@ def _metric_updates(
 
 
 @njit(inline="always")
-def _pair_nearest(
-    bits: np.ndarray,
+def _nearest2(
+    ba: np.ndarray,
+    bb: np.ndarray,
     j0: int,
     j1: int,
-    me: int,
+    ia: int,
+    ib: int,
+    best_a: int,
+    best_b: int,
     r0_bits: int,
     N: int,
     label=None,
 ) -> tuple[int, int]:
-    """(the squared nn distance as bits, j1 or -1) of one agent from its row of bits.
+    """The nearest other j1 of agents a and b (at places ia, ib of the run), or -1.
 
-    bits[j0:j1]: the agent's squared distances (bits read as int64), bits[me] its
-    own (set to +inf here: i is not its own nearest other). j1, the nearest other
-    (its index j, or label[j] if given, the lowest one at the minimum), only
-    where it is closer than R0 (bits below r0_bits); -1 otherwise.
+    ba, bb: their rows of squared distances (bits read as int64, as written by
+    `_metric_sums_run`); best_a, best_b: their smallest over the others. j1 is
+    given (its index j, or label[j] if given, the lowest one at the minimum)
+    only where it is closer than R0 (bits below r0_bits). The own entries are
+    set to +inf here: i is not its own nearest other.
     """
-    bits[me] = _INF_BITS
-    best = _min_bits(bits, j0, j1, _INF_BITS)
-    if best < r0_bits:
-        return best, _first_at(bits, j0, j1, best, N, label)
-    return best, -1
+    need_a = best_a < r0_bits
+    need_b = best_b < r0_bits
+    if not (need_a or need_b):
+        return -1, -1
+    ba[ia] = _INF_BITS
+    bb[ib] = _INF_BITS
+    ka, kb = _first_at2(ba, bb, j0, j1, best_a, best_b, N, label)
+    return (ka if need_a else -1), (kb if need_b else -1)
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -496,14 +548,15 @@ def _frame_metric_pairs(
         for a in range(a0, a1, 2):
             i = ids[a]
             k = ids[a + 1] if a + 1 < a1 else i  # one agent: served twice
-            sa, sb = _metric_sums_run(
+            sa, sb, best_a, best_b = _metric_sums_run(
                 x, y, z, vx, vy, vz, spb, 0, N,
-                (x[i], y[i], z[i]), (x[k], y[k], z[k]), R * R, ra, rb,
+                (x[i], y[i], z[i]), (x[k], y[k], z[k]), R * R, ra, rb, i, k,
             )  # fmt: skip
+            near_a, near_b = _nearest2(bits_a, bits_b, 0, N, i, k, best_a, best_b, r0_bits, N)
             for t in range(2 if k != i else 1):
                 me = i if t == 0 else k
-                bits = bits_a if t == 0 else bits_b
-                best, j1 = _pair_nearest(bits, 0, N, me, r0_bits, N)
+                best = best_a if t == 0 else best_b
+                j1 = near_a if t == 0 else near_b
                 sdx = 0.0
                 sdy = 0.0
                 sdz = 0.0
@@ -630,15 +683,23 @@ def _frame_metric_grid(
                 c2 = _grid.cell_coords(S[src, 0, b, k2], S[src, 1, b, k2], S[src, 2, b, k2], geom)
                 if c2[0] + nx * (c2[1] + ny * c2[2]) == cell:
                     k = k2
-            sa, sb = _metric_sums_run(
+            ia = centre + pos[i] - centre_q0  # the places of i and k in the run
+            ib = centre + pos[k] - centre_q0
+            sa, sb, _, _ = _metric_sums_run(
                 W[11], W[12], W[13], W[14], W[15], W[16], W[17], 0, m,
                 (S[src, 0, b, i], S[src, 1, b, i], S[src, 2, b, i]),
-                (S[src, 0, b, k], S[src, 1, b, k], S[src, 2, b, k]), R * R, ra, rb,
+                (S[src, 0, b, k], S[src, 1, b, k], S[src, 2, b, k]), R * R, ra, rb, ia, ib,
             )  # fmt: skip
+            # Here the minimum fused into the pass above measured slower (the run
+            # is short: 27 cells) than one more pass over both rows.
+            best_a, best_b = _min_bits2(bits_a, bits_b, m, ia, ib)
+            near_a, near_b = _nearest2(
+                bits_a, bits_b, 0, m, ia, ib, best_a, best_b, r0_bits, N, lab
+            )
             for t in range(2 if k != i else 1):
                 me = i if t == 0 else k
-                bits = bits_a if t == 0 else bits_b
-                best, j1 = _pair_nearest(bits, 0, m, centre + pos[me] - centre_q0, r0_bits, N, lab)
+                best = best_a if t == 0 else best_b
+                j1 = near_a if t == 0 else near_b
                 sdx = 0.0
                 sdy = 0.0
                 sdz = 0.0

@@ -356,8 +356,10 @@ def test_strict_comparisons_at_the_radii() -> None:
     assert np.linalg.norm(V_pkg[0, 0]) == pytest.approx(np.linalg.norm(V[0, 0]), abs=1e-15)
 
 
-def test_ties_go_to_the_lower_index() -> None:
-    """Equidistant neighbours: j1 and T_i take the lower indices (stable sort)."""
+@pytest.mark.parametrize("search", ["pairs", "grid"])
+def test_ties_go_to_the_lower_index(search: str) -> None:
+    """Equidistant neighbours: j1 and T_i take the lower indices (stable sort), on
+    both neighbour searches (the grid's candidates are labelled, not in index order)."""
     X = np.zeros((1, 8, 3))
     X[0, 1:5] = [(0.5, 0, 0), (0, 0.5, 0), (-0.5, 0, 0), (0, 0, 0.5)]  # all at 0.5 from 0
     X[0, 5:] = [(20.0, 0, 0), (0, 20.0, 0), (0, 0, 20.0)]
@@ -365,14 +367,14 @@ def test_ties_go_to_the_lower_index() -> None:
     V = unit(rng.normal(size=(1, 8, 3))) * rng.uniform(0.03, 0.07, size=(1, 8, 1))
     p = MetricParams(n_agents=8)
     J = np.array([[0.0, 0.0, 1.0]])  # separation only: e_0 depends on which j1 is chosen
-    _, V_pkg = dynamics.metric_step(X, V, J, p)
+    V_pkg = dynamics.simulate(X, V, J, p, 1, search=search).V
     _, V_ref = reference_metric_step(X, V, J, p)
     _assert_close(V_pkg, V_ref, "metric, tie for j1")
 
     tp = TopologicalParams(n_agents=8, n_c=2)
     r0 = np.full((1, 8), 0.1)
     Jt = np.array([[0.0, 1.0, 0.0, 0.0]])  # alignment only: e_0 depends on T_0
-    _, V_pkg = dynamics.topological_step(X, V, Jt, r0, tp)
+    V_pkg = dynamics.simulate(X, V, Jt, tp, 1, r0, search=search).V
     _, V_ref = reference_topological_step(X, V, Jt, r0, tp)
     _assert_close(V_pkg, V_ref, "topological, tie for T_i")
 
