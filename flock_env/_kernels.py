@@ -836,6 +836,90 @@ def _select_unrolled(
                 c = tj if less else c
 
 
+#: Largest int64: the key of "no agent" (self, and empty ranks) in `_select_keys`.
+_NO_KEY = np.iinfo(np.int64).max
+
+
+@njit(inline="always")
+def _select_keys(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    K: int,
+    keys: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+) -> bool:
+    """`_select_unrolled` by one int64 key per pair; False where it cannot vouch for the result.
+
+    The key of (i, j) is the bits of r_ij^2 (which order as the distances do)
+    with the lowest L bits replaced by j (N <= 2^L): one integer, ordered by
+    (r^2 truncated to its top bits, j), so that each compare-exchange of the
+    chain is a min and a max (about a quarter of the operations of the
+    (distance, index) pair chain). keys (K + 1, N) int64 scratch holds the K + 1
+    smallest keys of every agent. The truncated order equals the (distance,
+    index) order except between distances that share their top bits and still
+    differ (relative difference below 2^(L - 52)); where such a pair could
+    change the set or the order of the K nearest (two consecutive keys of the
+    K + 1 with equal top bits: different distances, or the K-th and the
+    (K + 1)-th), it returns False and the caller runs `_select_unrolled`. So the
+    neighbours, their order and topd (recomputed by the same expression as the
+    chain) are always those of `_select_unrolled`.
+    """
+    px = P[0]
+    py = P[1]
+    pz = P[2]
+    pi = P[3]
+    N = x.shape[0]
+    L = 1
+    while (1 << L) < N:
+        L += 1
+    low = (1 << L) - 1
+    for k in range(K + 1):
+        for ii in range(m):
+            keys[k, ii] = _NO_KEY
+    for j in range(N):
+        xj = x[j]
+        yj = y[j]
+        zj = z[j]
+        fj = float(j)
+        for ii in range(m):
+            dx = px[ii] - xj
+            dy = py[ii] - yj
+            dz = pz[ii] - zj
+            d = dx * dx + dy * dy + dz * dz
+            key = (_bits_of(d) & ~low) | j
+            key = _NO_KEY if pi[ii] == fj else key
+            for k in range(K + 1):
+                t = keys[k, ii]
+                keys[k, ii] = min(key, t)
+                key = max(key, t)
+    for ii in range(m):
+        prev = -1.0
+        for k in range(K):
+            key = keys[k, ii]
+            if key == _NO_KEY:
+                topd[k, ii] = np.inf
+                topj[k, ii] = -1.0
+                continue
+            j = key & low
+            dx = px[ii] - x[j]
+            dy = py[ii] - y[j]
+            dz = pz[ii] - z[j]
+            d = dx * dx + dy * dy + dz * dz
+            if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
+                return False  # distances that differ but share their top bits
+            topd[k, ii] = d
+            topj[k, ii] = float(j)
+            prev = d
+        nxt = keys[K, ii]
+        if nxt != _NO_KEY and (nxt >> L) == (keys[K - 1, ii] >> L):
+            return False  # the K-th and the (K + 1)-th share their top bits
+    return True
+
+
 @njit(inline="always")
 def _select_generic(
     x: np.ndarray,
@@ -1042,7 +1126,9 @@ def _frame_topological(
     else:
         _gather(x, y, z, ids, lo, hi, P)
         if n_c == UNROLLED_NC:
-            _select_unrolled(x, y, z, P, m, UNROLLED_NC, topd, topj)
+            keys = P[4 : 5 + UNROLLED_NC].view(np.int64)
+            if not _select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj):
+                _select_unrolled(x, y, z, P, m, UNROLLED_NC, topd, topj)
         else:
             _select_generic(x, y, z, P, m, n_c, topd, topj, cur)
     nearest = opt[O_NEAREST] != 0

@@ -1,0 +1,121 @@
+"""flock_env._kernels: the topological selection by int64 keys equals the pair chain.
+
+`_select_keys` must give the neighbours, their order and their squared
+distances of `_select_unrolled` bit for bit, or report that it cannot (near-ties:
+distances that share their top bits), in which case the frame runs
+`_select_unrolled`. Both are called here directly, on the same gathered block.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from flock_env import _kernels
+from flock_env.dynamics import simulate
+from flock_env.params import TopologicalParams
+from tests.reference import reference_topological_step, unit
+
+FloatArray = npt.NDArray[np.float64]
+K = _kernels.UNROLLED_NC
+
+
+def _both(
+    X: FloatArray, serve: npt.NDArray[np.int64] | None = None
+) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(keys ok, topd, topj by keys, topd, topj by the chain) of the agents `serve`
+    (default all) of one flock X (N, 3), gathered into one block as a frame does."""
+    N = X.shape[0]
+    serve = np.arange(N) if serve is None else serve
+    m = len(serve)
+    x, y, z = (np.ascontiguousarray(X[:, c]) for c in range(3))
+    P = np.zeros((19, N))
+    P[:3, :m] = X[serve].T
+    P[3, :m] = serve
+    keys = np.zeros((K + 1, N), dtype=np.int64)
+    d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
+    d2, j2 = np.full((K, N), 7.0), np.full((K, N), 7.0)
+    ok = _kernels._select_keys(x, y, z, P, m, K, keys, d1, j1)
+    _kernels._select_unrolled(x, y, z, P, m, K, d2, j2)
+    return ok, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
+
+
+@pytest.mark.parametrize("N", [2, 5, 7, 60, 399])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_keys_equal_the_chain_on_random_states(N: int, seed: int) -> None:
+    X = np.random.default_rng(seed * 1000 + N).uniform(-4.0, 4.0, size=(N, 3))
+    ok, d1, j1, d2, j2 = _both(X)
+    assert ok
+    np.testing.assert_array_equal(d1, d2)  # inf and -1 where fewer than K others
+    np.testing.assert_array_equal(j1, j2)
+
+
+def test_keys_equal_the_chain_with_exact_ties() -> None:
+    """Coincident and equidistant agents: exact ties go to the lower index in both."""
+    X = np.random.default_rng(5).uniform(-3.0, 3.0, size=(40, 3))
+    X[3] = X[2]
+    X[9:14] = X[20]
+    X[30:36] = X[0] + np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0],
+                                [0, 0, 1.0], [0, 0, -1.0]])  # fmt: skip
+    ok, d1, j1, d2, j2 = _both(X)
+    if ok:  # ties at the K-th rank make the keys defer to the chain
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_array_equal(j1, j2)
+
+
+def _near_tie(N: int, rank: int) -> FloatArray:
+    """Agent 0 at the origin; on the x axis its neighbours at ranks 0..K, where the
+    ones at ranks `rank` and `rank` + 1 have squared distances that differ but share
+    their top bits, the nearer of the two at the higher index."""
+    L = int(np.ceil(np.log2(N)))
+    X = np.zeros((N, 3))
+    X[1:, 1] = 50.0 + np.arange(N - 1)  # the rest far away
+    r = 1.0 + 0.1 * np.arange(K + 1)
+    ra = r[rank]
+    rb = ra
+    bits = lambda v: int(np.array(v * v).view(np.int64))  # noqa: E731
+    while True:  # the next double whose square differs in the low L bits only
+        rb = np.nextafter(rb, np.inf)
+        if rb * rb != ra * ra:
+            break
+    assert bits(rb) >> L == bits(ra) >> L
+    order = [k for k in range(K + 1) if k not in (rank, rank + 1)]
+    slots = {k: 1 + i for i, k in enumerate(order)}
+    slots[rank] = len(order) + 2  # the nearer one at the higher index
+    slots[rank + 1] = len(order) + 1
+    dist = dict(enumerate(r))
+    dist[rank] = ra
+    dist[rank + 1] = rb
+    for k, slot in slots.items():
+        X[slot] = (dist[k], 0.0, 0.0)
+    return X
+
+
+@pytest.mark.parametrize("rank", [0, 2, K - 1])
+def test_near_ties_defer_to_the_chain(rank: int) -> None:
+    """Inside the K (order) and at the K-th rank (the set): the keys cannot vouch."""
+    X = _near_tie(16, rank)
+    ok, *_ = _both(X, np.array([0]))
+    assert not ok
+    # The same agent among others: the whole block defers.
+    ok, *_ = _both(X, np.array([5, 0, 9]))
+    assert not ok
+    # Another agent, without a near-tie of its own: the keys hold.
+    ok, d1, j1, d2, j2 = _both(X, np.array([15]))
+    assert ok
+    np.testing.assert_array_equal(j1, j2)
+
+
+def test_frame_with_a_near_tie_at_the_kth_rank_takes_the_true_neighbours() -> None:
+    """Through the kernel: the 6th neighbour is the nearer of the near-tied pair."""
+    N = 16
+    X = _near_tie(N, K - 1)[None]
+    rng = np.random.default_rng(3)
+    V = unit(rng.normal(size=(1, N, 3))) * 0.05
+    tp = TopologicalParams(n_agents=N)
+    r0 = np.full((1, N), 0.1)
+    J = np.array([[0.0, 1.0, 0.0, 0.0]])  # alignment only: V_0 depends on the set T_0
+    got = simulate(X, V, J, tp, 1, r0, search="pairs").V
+    _, ref = reference_topological_step(X, V, J, r0, tp)
+    np.testing.assert_allclose(got[0, 0], ref[0, 0], rtol=0, atol=1e-12)
