@@ -11,7 +11,8 @@ The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) an
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per two agents.
         Topological: T_i of all agents by one branch-free pass over j
-        (`_select_unrolled`, `_select_generic`).
+        (`_select_keys` for n_c = 6, checked, else `_select_unrolled`;
+        `_select_generic` for other n_c).
     N >= GRID_MIN_N: a grid of cells (`flock_env._grid`). Metric: cells of side
         max(R, R0); the agents of the 27 cells around an agent's cell copied into
         one contiguous run (kept for the next agent of the same cell) and searched
@@ -1592,9 +1593,9 @@ usable_cpus = _threads.usable_cpus
 
 
 #: One-thread cost per agent pair and frame (s), for the load rule's estimate of a
-#: call's work (measured: metric N = 100 about 13 us per flock-frame on one thread;
-#: topological about 2.5x; the grid caps the pairs at about GRID_MIN_N per agent).
-PAIR_COST_S = {0: 1.3e-9, 1: 3.2e-9}
+#: call's work (measured: metric N = 100 about 12 us per flock-frame on one thread;
+#: topological about 2x; the grid caps the pairs at about GRID_MIN_N per agent).
+PAIR_COST_S = {0: 1.2e-9, 1: 2.5e-9}
 
 
 def region_work(model: int, B: int, N: int, n_frames: int) -> float:

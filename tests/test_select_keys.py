@@ -104,6 +104,7 @@ def test_near_ties_defer_to_the_chain(rank: int) -> None:
     # Another agent, without a near-tie of its own: the keys hold.
     ok, d1, j1, d2, j2 = _both(X, np.array([15]))
     assert ok
+    np.testing.assert_array_equal(d1, d2)
     np.testing.assert_array_equal(j1, j2)
 
 
