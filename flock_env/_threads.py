@@ -9,7 +9,12 @@ a long one still gains from the second thread. Measured on this project's
 call of 16 metric flocks (~4 ms of work) ran at 0.90-0.92x the rate of one
 thread on two, a batch measurement of 64 flocks (~3 ms) at 0.63x; 50-frame
 calls of 64 flocks (~40 ms) at 1.4-1.5x, and observation intervals of 64
-flocks (20 frames and the measurement, ~20 ms) at 1.2-1.6x. The rule:
+flocks (20 frames and the measurement, ~20 ms) at 1.2-1.6x. With two busy
+processes (load about 2 besides ours; `make bench`, 15 December) the metric
+intervals of 64 flocks (~19 ms) gave 0.91 and then 0.84, the 50-frame metric
+calls (~38 ms) 0.99-1.05 and the topological intervals (~35 ms) 1.36-1.42: the
+threshold is set between them, so that no measured row is slower than one
+thread. The rule:
 
     free = usable CPUs - (runnable tasks of other processes)
     threads <= all usable CPUs           if the region's estimated work >= LONG_REGION_S
@@ -37,7 +42,7 @@ SAMPLE_EVERY_S: float = 0.5
 #: Weight of a new sample in the smoothed load (an exponential moving average).
 SMOOTHING: float = 0.5
 #: Regions of at least this much one-thread work (s) use every usable CPU even under load.
-LONG_REGION_S: float = 0.010
+LONG_REGION_S: float = 0.025
 #: False: ignore the other processes (threads from the CPUs alone), e.g. to time
 #: two threads on a loaded machine (benchmarks/throughput.py does).
 LOAD_AWARE: bool = True
