@@ -41,6 +41,22 @@ _KNN_PER_CELL = 0.6
 _CELLS_PER_AGENT = 4
 
 
+@njit(inline="always")
+def sq_dist(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> float:
+    """|a - b|^2 (m^2), in this one order of operations.
+
+    Every k-NN of the package (the topological kernel's selections, the grid
+    search, the measurements' all-pairs search) computes its squared distances
+    here, so that they agree bit for bit: the key selection of
+    `flock_env._kernels` recomputes the distances of its neighbours and must get
+    the values of the pass that ranked them.
+    """
+    dx = ax - bx
+    dy = ay - by
+    dz = az - bz
+    return dx * dx + dy * dy + dz * dz
+
+
 @njit(cache=True)
 def max_cells(N: int) -> int:
     """The largest number of cells `build` uses for N agents (size start as C + 1)."""
@@ -216,10 +232,9 @@ def knn_one(
                         j = order[q]
                         if j == i:
                             continue
-                        dx = qx[q] - xi
-                        dy = qy[q] - yi
-                        dz = qz[q] - zi
-                        _insert(dx * dx + dy * dy + dz * dz, float(j), k, topd, topj, ii)
+                        _insert(
+                            sq_dist(qx[q], qy[q], qz[q], xi, yi, zi), float(j), k, topd, topj, ii
+                        )
         # Every point outside the visited cube is farther than `free`.
         fx, ox = _free(xi, cx, s, nx, geom[0], h)
         fy, oy = _free(yi, cy, s, ny, geom[1], h)

@@ -820,10 +820,7 @@ def _select_unrolled(
         zj = z[j]
         fj = float(j)
         for ii in range(m):
-            dx = px[ii] - xj
-            dy = py[ii] - yj
-            dz = pz[ii] - zj
-            d = dx * dx + dy * dy + dz * dz
+            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
             d = np.inf if pi[ii] == fj else d
             c = fj
             for k in range(K):
@@ -866,8 +863,8 @@ def _select_keys(
     change the set or the order of the K nearest (two consecutive keys of the
     K + 1 with equal top bits: different distances, or the K-th and the
     (K + 1)-th), it returns False and the caller runs `_select_unrolled`. So the
-    neighbours, their order and topd (recomputed by the same expression as the
-    chain) are always those of `_select_unrolled`.
+    neighbours, their order and topd (recomputed by `_grid.sq_dist`, as in the
+    pass and the chain) are always those of `_select_unrolled`.
     """
     px = P[0]
     py = P[1]
@@ -887,10 +884,7 @@ def _select_keys(
         zj = z[j]
         fj = float(j)
         for ii in range(m):
-            dx = px[ii] - xj
-            dy = py[ii] - yj
-            dz = pz[ii] - zj
-            d = dx * dx + dy * dy + dz * dz
+            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
             key = (_bits_of(d) & ~low) | j
             key = _NO_KEY if pi[ii] == fj else key
             for k in range(K + 1):
@@ -906,10 +900,7 @@ def _select_keys(
                 topj[k, ii] = -1.0
                 continue
             j = key & low
-            dx = px[ii] - x[j]
-            dy = py[ii] - y[j]
-            dz = pz[ii] - z[j]
-            d = dx * dx + dy * dy + dz * dz
+            d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
             if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
                 return False  # distances that differ but share their top bits
             topd[k, ii] = d
@@ -954,10 +945,7 @@ def _select_generic(
         zj = z[j]
         fj = float(j)
         for ii in range(m):
-            dx = px[ii] - xj
-            dy = py[ii] - yj
-            dz = pz[ii] - zj
-            d = dx * dx + dy * dy + dz * dz
+            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
             dcur[ii] = np.inf if pi[ii] == fj else d
             ccur[ii] = fj
         _grid.insert_chain(topd, topj, dcur, ccur, m, K)

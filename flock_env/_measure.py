@@ -336,10 +336,7 @@ def _neighbours(
         zj = zs[j]
         fj = float(j)
         for i in range(N):
-            dx = xs[i] - xj
-            dy = ys[i] - yj
-            dz = zs[i] - zj
-            d = dx * dx + dy * dy + dz * dz
+            d = _grid.sq_dist(xs[i], ys[i], zs[i], xj, yj, zj)
             if R > 0.0:
                 count_R[i] += math.sqrt(d) < R
             dcur[i] = np.inf if i == j else d
