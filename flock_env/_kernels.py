@@ -258,7 +258,7 @@ def _metric_sums_run(
     none). One vectorised pass: the selection is a 0/1 weight rather than a
     branch, and the two agents share the loads of j (register blocking, about
     1.2x faster than one agent per pass). The minimum is taken in the same pass
-    (a separate pass over the row cost about 7 % of a frame).
+    (a separate pass over the row cost about 4-8 % of a frame).
     """
     xa, ya, za = pa
     xb, yb, zb = pb
