@@ -3,9 +3,13 @@
 An observation (SPEC section 1) is `params.n_samples` intervals of
 `params.sample_every` frames (80 x 20 = 1600 frames, 8 s) after
 `params.warmup_frames` unobserved frames. At the end of each interval the flock
-is measured: gamma_t(n) for n = 1..n_max (`flock_env.measures`). The flock keeps
-flying after a collision or a breaking-up, so that the frequency of collisions
-FC and gamma of colliding J can both be measured (Table 3 of the paper).
+is measured: gamma_t(n) for n = 1..n_max (`flock_env.measures`). By default the
+flock keeps flying after a collision or a breaking-up, so that the frequency of
+collisions FC and gamma of colliding J can both be measured (Table 3 of the
+paper). With `stop_at_event=True` each flock instead stops at the end of the
+interval in which its first event happened, as an env episode ends (the
+search's evaluations, docs/MODEL.md "Episodes of a search"): the other flocks
+of the batch fly on, each with the same numbers as in a batch without it.
 
 `_judge` is the one place where an interval's events are judged (`fly_interval`
 simulates an interval and judges it; `advance_interval` also measures the
@@ -248,8 +252,12 @@ class Observation:
             multiple of sample_every.
         breakup_frame: (B,) likewise for breaking-up.
         min_nn: (B,) smallest nearest-neighbour distance in m during the observation.
-        X: (B, N, 3) final positions in m.
+        X: (B, N, 3) final positions in m (with `stop_at_event`, a stopped
+            flock's state at its stop).
         V: (B, N, 3) final velocities in m per frame.
+        samples: (B,) samples taken: T, or with `stop_at_event` the sample at
+            which a flock stopped (gamma_t is NaN after it; those samples are
+            not taken, hence not counted in `dropped`).
     """
 
     gamma_t: Array
@@ -262,6 +270,7 @@ class Observation:
     min_nn: Array
     X: Array
     V: Array
+    samples: npt.NDArray[np.int64]
 
 
 def run_observation(
@@ -274,6 +283,7 @@ def run_observation(
     n_max: int | None = None,
     border: Border = "none",
     state: tuple[Array, ...] | None = None,
+    stop_at_event: bool = False,
 ) -> Observation:
     """Run one observation of B = n_flocks flocks with constant weights J.
 
@@ -287,6 +297,8 @@ def run_observation(
             min(DEFAULT_N_MAX, N - 1).
         border: Border method of gamma: "none", "sphere", "sphere_only" or "hanisch".
         state: A given initial state (X, V) or (X, V, r0) instead of drawing one.
+        stop_at_event: Stop each flock at the end of the interval of its first
+            collision or breaking-up (`sample_intervals`).
 
     Returns:
         The Observation.
@@ -301,7 +313,9 @@ def run_observation(
     if Jb.ndim == 1:
         Jb = np.broadcast_to(Jb, (B, Jb.shape[0]))
     X, V = warm_up(X, V, Jb, params, r0)
-    return sample_intervals(X, V, lambda X, V: Jb, params, r0, n_max=n_max, border=border)
+    return sample_intervals(
+        X, V, lambda X, V: Jb, params, r0, n_max=n_max, border=border, stop_at_event=stop_at_event
+    )
 
 
 def sample_intervals(
@@ -314,6 +328,7 @@ def sample_intervals(
     n_max: int | None = None,
     border: Border = "none",
     on_sample: Callable[[int, Interval], None] | None = None,
+    stop_at_event: bool = False,
 ) -> Observation:
     """The sampled part of an observation (SPEC 6): n_samples intervals from (X, V).
 
@@ -329,30 +344,59 @@ def sample_intervals(
         border: Border method of gamma.
         on_sample: Called as on_sample(t, interval) after sample t (0-based), for
             callers that measure more on the same runs (e.g. other borders).
+            Not allowed with `stop_at_event` (its interval would hold only the
+            flocks still flying).
+        stop_at_event: Stop each flock at the end of the interval of its first
+            collision or breaking-up: later intervals simulate only the flocks
+            still flying (the kernels compute each flock independently of the
+            others, so theirs are the numbers of a run without stops). A stopped
+            flock's first event is recorded; an event it would have had later
+            (say a breaking-up after its collision) is not.
 
     Returns:
         The Observation: per-sample gamma_t, the trial's gamma(n) (mean of its valid
         samples), the first events (frames counted from the end of the warm-up), the
         final state.
     """
+    if stop_at_event and on_sample is not None:
+        raise ValueError("sample_intervals: on_sample cannot be combined with stop_at_event")
     B = X.shape[0]
     T, every = params.n_samples, params.sample_every
     n_max = default_n_max(params.n_agents) if n_max is None else n_max
-    gamma_t = np.empty((B, T, n_max))
+    gamma_t = np.full((B, T, n_max), np.nan)
     collision = np.full(B, -1, dtype=np.int64)
     breakup = np.full(B, -1, dtype=np.int64)
     min_nn = np.full(B, np.inf)
+    samples = np.full(B, T, dtype=np.int64)
+    flying = np.arange(B)  # the flocks still simulated (all, unless stop_at_event)
+    owned = False  # X, V are this function's own arrays (safe to write rows into)
     for t in range(T):
-        iv = advance_interval(X, V, weights(X, V), params, r0, n_max=n_max, border=border)
-        X, V = iv.X, iv.V
-        gamma_t[:, t] = iv.gamma
-        new = (collision < 0) & iv.collided
-        collision[new] = t * every + iv.collision_frame[new]
-        new = (breakup < 0) & iv.broke_up
-        breakup[new] = t * every + iv.breakup_frame[new]
-        min_nn = np.minimum(min_nn, iv.min_nn)
+        if flying.size == 0:
+            break
+        W = weights(X, V)
+        if flying.size == B:  # the whole batch: no copies
+            iv = advance_interval(X, V, W, params, r0, n_max=n_max, border=border)
+            X, V, owned = iv.X, iv.V, True
+        else:
+            if not owned:
+                X, V, owned = X.copy(), V.copy(), True
+            iv = advance_interval(
+                X[flying], V[flying], np.asarray(W)[flying], params,
+                None if r0 is None else r0[flying], n_max=n_max, border=border,
+            )  # fmt: skip
+            X[flying], V[flying] = iv.X, iv.V
+        gamma_t[flying, t] = iv.gamma
+        new = (collision[flying] < 0) & iv.collided
+        collision[flying[new]] = t * every + iv.collision_frame[new]
+        new = (breakup[flying] < 0) & iv.broke_up
+        breakup[flying[new]] = t * every + iv.breakup_frame[new]
+        min_nn[flying] = np.minimum(min_nn[flying], iv.min_nn)
         if on_sample is not None:
             on_sample(t, iv)
+        if stop_at_event:
+            ended = iv.collided | iv.broke_up
+            samples[flying[ended]] = t + 1
+            flying = flying[~ended]
     valid = np.isfinite(gamma_t)
     n_valid = valid.sum(axis=1)
     total = np.where(valid, gamma_t, 0.0).sum(axis=1)
@@ -360,7 +404,7 @@ def sample_intervals(
     return Observation(
         gamma_t=gamma_t,
         gamma=gamma,
-        dropped=(T - n_valid).astype(np.int64),
+        dropped=(samples[:, None] - n_valid).astype(np.int64),
         collided=collision >= 0,
         broke_up=breakup >= 0,
         collision_frame=collision,
@@ -368,4 +412,5 @@ def sample_intervals(
         min_nn=min_nn,
         X=X,
         V=V,
+        samples=samples,
     )

@@ -67,6 +67,16 @@ class FlockObjective(PlainCallable):
         workers: Worker processes ("process", default 2) or chunks per batch
             ("ray", default the cluster's CPU count).
         address: Ray address ("ray"; None starts a local Ray).
+        stop_at_event: If True, `evaluate` ends each trial at the end of the
+            interval (0.1 s) of its first collision or breaking-up, as an env
+            episode ends, instead of flying the whole observation. A feasible
+            candidate's result is the same either way, and so are every
+            candidate's feasibility and violated trials (what every optimiser
+            here reads); an infeasible one's fitness becomes the mean over the
+            samples before its events, and a trial keeps only its first event.
+            The search's episodes cost less (docs/MODEL.md "Episodes of a
+            search"). `simulate` and `evaluate_weights` always fly the whole
+            observation. Default False.
         **env_kwargs: Overrides of the env's kwargs, e.g. n_agents=30 or
             warmup_frames=400 (the same keywords `gymnasium.make` takes).
 
@@ -87,9 +97,13 @@ class FlockObjective(PlainCallable):
         *,
         workers: int | None = None,
         address: str | None = None,
+        stop_at_event: bool = False,
         **env_kwargs: Any,
     ) -> None:
         check_int("trials", trials, 1)
+        if not isinstance(stop_at_event, bool):
+            raise ValueError(f"stop_at_event must be True or False, got {stop_at_event!r}")
+        self.stop_at_event = stop_at_event
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs)
         self.settings = env_settings(env_id, **env_kwargs)
@@ -155,6 +169,7 @@ class FlockObjective(PlainCallable):
         *,
         n_max: int | None = None,
         keep_state: bool = False,
+        stop_at_event: bool = False,
     ) -> BatchOutcome:
         """Simulate every candidate on every trial seed in one batch.
 
@@ -165,6 +180,8 @@ class FlockObjective(PlainCallable):
             seeds: The trial seeds shared by all candidates.
             n_max: Largest rank of gamma(n) (default the objective's).
             keep_state: Keep the final states in the outcome.
+            stop_at_event: End each flock at the interval of its first event
+                (`BatchTask.stop_at_event`).
 
         Returns:
             The outcome of the n x trials flocks.
@@ -181,6 +198,7 @@ class FlockObjective(PlainCallable):
             n_max=self.n_max if n_max is None else int(n_max),
             border=self.border,
             keep_state=keep_state,
+            stop_at_event=stop_at_event,
         )
         out = self.backend.run(task)
         self.episodes += Jb.shape[0]
@@ -203,7 +221,9 @@ class FlockObjective(PlainCallable):
         """
         seeds = [int(s) for s in seeds]
         # Only gamma(reward_n) is needed: measuring the higher ranks costs time.
-        out = self.simulate(candidates, seeds, n_max=self.reward_n)
+        out = self.simulate(
+            candidates, seeds, n_max=self.reward_n, stop_at_event=self.stop_at_event
+        )
         m = len(seeds)
         g = out.gamma[:, self.reward_n - 1].reshape(-1, m)
         g = dropped_as_isotropic(g)

@@ -32,6 +32,10 @@ class BatchTask:
         n_max: Largest neighbour rank n of gamma(n).
         border: Border method of gamma ("none", "sphere", "hanisch").
         keep_state: If True, the outcome keeps the final X, V (for maps).
+        stop_at_event: If True, each flock stops at the end of the interval of
+            its first collision or breaking-up, as an env episode ends
+            (`flock_env.observation.sample_intervals`); False flies the whole
+            observation.
     """
 
     params: FlockParams
@@ -40,6 +44,7 @@ class BatchTask:
     n_max: int = 10
     border: str = "none"
     keep_state: bool = False
+    stop_at_event: bool = False
 
     @property
     def n_flocks(self) -> int:
@@ -150,5 +155,6 @@ def simulate_batch(task: BatchTask) -> BatchOutcome:
         n_max=task.n_max,
         border=task.border,
         state=task.state,
+        stop_at_event=task.stop_at_event,
     )
     return BatchOutcome.from_observation(obs, task.keep_state)

@@ -91,7 +91,12 @@ def run_ga(
     model = "topological" if "Topological" in env_id else "metric"
     kwargs = {**settings.params, **settings.model_kwargs(model), **(env_kwargs or {})}
     border = settings.fitness_border or settings.borders[0]
-    objective = FlockObjective(env_id, trials=settings.ga_trials, border=border, **kwargs)
+    # The search's trials end at their first event, as an env episode does: what
+    # the optimisers read (feasible fitness, violated trials) is unchanged, and
+    # the held-out check below observes whole trials (`_heldout`, common.observe).
+    objective = FlockObjective(
+        env_id, trials=settings.ga_trials, border=border, stop_at_event=True, **kwargs
+    )
     hp: dict[str, Any] = {}
     if optimizer == "ga" and settings.generations is not None:
         hp["generations"] = settings.generations

@@ -26,7 +26,7 @@ RUNS = "runs"
 
 #: Version of a run directory's key (`run_key`): bump it when `run_ga`
 #: computes or records a run differently, so that no older result.json is reused.
-RUN_FORMAT = 1
+RUN_FORMAT = 2
 
 
 def run_key(
@@ -42,7 +42,9 @@ def run_key(
 
     The optimiser, its hyperparameters, seed and budget; the env, its kwargs and
     the model parameters they resolve to (so a changed code default is a
-    changed key); the fitness border and trials; the held-out trials
+    changed key); the fitness border and trials; whether a search trial stops
+    at its first event (`FlockObjective.stop_at_event`; RUN_FORMAT 2, whose
+    history rows of infeasible candidates differ from format 1's); the held-out trials
     (`settings.side`, through which `--trials` reaches a run) and borders;
     `RUN_FORMAT`. Not in it: what changes no number (`--batch`, `--quiet`,
     `--out`, `--tag`, the command line, `--trials` beyond `settings.side`).
@@ -58,6 +60,7 @@ def run_key(
         "params": common.params_dict(objective.params),
         "fitness_border": objective.border,
         "trials": objective.trials,
+        "stop_at_event": objective.stop_at_event,
         "heldout_trials": settings.side,
         "heldout_borders": list(settings.borders),
     }

@@ -194,3 +194,51 @@ def test_heldout_evaluation_and_seeds():
     assert held.trials == 3 and held.seeds == tuple(hs)
     assert held.gamma == pytest.approx(np.mean(held.gammas))
     assert held.gamma_sem == pytest.approx(np.std(held.gammas, ddof=1) / np.sqrt(3))
+
+
+# Crowded (collides), two in between, the paper's optimum and spread (never collides).
+MIXED = np.array(
+    [[0.999, 0.001, 0.001], [0.6, 0.1, 0.05], [0.4, 0.3, 0.1], CASE3, [0.001, 0.001, 0.999]]
+)
+
+
+def test_stop_at_event_changes_only_what_no_optimiser_reads():
+    seeds = [3, 4, 5]
+    whole = FlockObjective("Flock-Metric-v0", trials=3, **TINY).evaluate(MIXED, seeds)
+    stop_obj = FlockObjective("Flock-Metric-v0", trials=3, stop_at_event=True, **TINY)
+    stopped = stop_obj.evaluate(MIXED, seeds)
+    assert stop_obj.episodes == MIXED.shape[0] * len(seeds)
+    feasible = [w.feasible for w in whole]
+    assert any(feasible) and not all(feasible)
+    for w, s in zip(whole, stopped, strict=True):
+        assert (s.feasible, s.violations, s.episodes, s.seeds) == (
+            w.feasible, w.violations, w.episodes, w.seeds
+        )  # fmt: skip
+        assert [c or b for c, b in zip(s.collided, s.broke_up, strict=True)] == [
+            c or b for c, b in zip(w.collided, w.broke_up, strict=True)
+        ]
+        if w.feasible:
+            assert (s.fitness, s.gammas) == (w.fitness, w.gammas)
+    # The crowded candidate collides early: its trials stop, so its gammas differ.
+    assert stopped[0].gammas != whole[0].gammas
+    with pytest.raises(ValueError, match="stop_at_event"):
+        FlockObjective("Flock-Metric-v0", stop_at_event=1, **TINY)
+
+
+@pytest.mark.parametrize("name", ["cmaes", "sa", "random"])
+def test_stop_at_event_leaves_a_search_unchanged(name):
+    from optimizers import make_optimizer, optimize
+
+    runs = []
+    for stop in (False, True):
+        obj = FlockObjective("Flock-Metric-v0", trials=2, stop_at_event=stop, **TINY)
+        opt = make_optimizer(name, obj.dim, obj.lower, obj.upper, 5)
+        runs.append(optimize(opt, obj, 96, 5, heldout_trials=0))
+    a, b = runs
+    assert any(not e.result.feasible for e in a.history)  # the run met infeasible candidates
+    assert [e.x for e in a.history] == [e.x for e in b.history]
+    assert [e.result.feasible for e in a.history] == [e.result.feasible for e in b.history]
+    assert [e.result.fitness for e in a.history if e.result.feasible] == [
+        e.result.fitness for e in b.history if e.result.feasible
+    ]
+    np.testing.assert_array_equal(a.x, b.x)
