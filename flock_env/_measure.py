@@ -24,7 +24,7 @@ neighbour (fewer than k candidates) is marked by index -1 and distance inf.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -481,6 +481,60 @@ def _direction_sum(
 
 
 @njit(cache=True)
+def _gamma_ranks(
+    x: np.ndarray, v: np.ndarray, orders: np.ndarray, border: int, n_member: int,
+    centres: np.ndarray, hull_d: np.ndarray, nb_d2: np.ndarray, nb_i: np.ndarray,
+    gamma: np.ndarray, axes: np.ndarray,
+) -> None:  # fmt: skip
+    """gamma_t(n) (m,) and W (m, 3) of every rank of `orders` from neighbour lists (eq:M).
+
+    nb_d2, nb_i (N, k): each agent's k nearest squared distances and indices
+    (those of the whole flock, or of the sphere's agents for sphere_only, whose
+    rank n needs n + 1 agents in the sphere: NaN otherwise); centres (N,) the
+    centre set C; Vhat is the unit mean velocity of all agents.
+    """
+    cx, cy, cz = _centre(v)  # the mean velocity of all agents
+    hx, hy, hz = _unit3(cx, cy, cz)  # Vhat
+    m = np.empty(6)
+    for o in range(orders.shape[0]):
+        n = orders[o]
+        if border == 2 and n_member <= n:  # rank n needs n + 1 agents in the sphere
+            gamma[o] = np.nan
+            axes[o] = np.nan
+            continue
+        c = _direction_sum(x, n, centres, hull_d, border == 3, nb_d2, nb_i, m)
+        gamma[o] = _gamma_of_m(m, c, hx, hy, hz, axes[o])
+
+
+@njit(cache=True)
+def _sphere_on_neighbours(
+    x: np.ndarray, v: np.ndarray, nb_idx: np.ndarray, orders: np.ndarray,
+    gamma: np.ndarray, axes: np.ndarray,
+) -> None:  # fmt: skip
+    """Border "sphere" of one flock from its whole-flock neighbour indices nb_idx (N, k).
+
+    The sphere border's gamma is that of the whole flock's neighbour lists with
+    the sphere's agents as centres, so a snapshot that measured border "none"
+    and kept k >= max(orders) neighbour indices holds all it needs; the squared
+    distances are recomputed by `_grid.sq_dist`, the one expression every
+    search uses, so they (and gamma) equal those of `_flock` with border 1 bit
+    for bit.
+    """
+    N = x.shape[0]
+    k = nb_idx.shape[1]
+    member = np.ones(N, dtype=np.bool_)
+    n_member = _sphere_mask(x, member)
+    nb_d2 = np.full((N, max(k, 1)), np.inf)
+    for i in range(N):
+        for q in range(k):
+            j = nb_idx[i, q]
+            if j >= 0:
+                nb_d2[i, q] = _grid.sq_dist(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2])
+    hull_d = np.zeros(N)  # read only by the hanisch border
+    _gamma_ranks(x, v, orders, 1, n_member, member, hull_d, nb_d2, nb_idx, gamma, axes)
+
+
+@njit(cache=True)
 def _flock(
     x: np.ndarray,
     v: np.ndarray,
@@ -531,29 +585,13 @@ def _flock(
             dist[i, n] = math.sqrt(nb_d2[i, n])
             idx[i, n] = nb_i[i, n]
     if n_orders > 0:
-        mx = 0.0
-        my = 0.0
-        mz = 0.0
-        for i in range(N):
-            mx += v[i, 0]
-            my += v[i, 1]
-            mz += v[i, 2]
-        hx, hy, hz = _unit3(mx / N, my / N, mz / N)  # Vhat, over all agents
         src_d2, src_i = nb_d2, nb_i
         if border == 2 and k_gamma > 0:
             src_d2 = np.full((N, k_gamma), np.inf)
             src_i = np.full((N, k_gamma), -1, dtype=np.int64)
             _search(x, member, k_gamma, member, True, 0.0, src_d2, src_i, count_R, use_grid)
         centres = member if border != 0 else rows
-        m = np.empty(6)
-        for o in range(n_orders):
-            n = orders[o]
-            if border == 2 and n_member <= n:  # rank n needs n + 1 agents in the sphere
-                gamma[o] = np.nan
-                axes[o] = np.nan
-                continue
-            c = _direction_sum(x, n, centres, hull_d, border == 3, src_d2, src_i, m)
-            gamma[o] = _gamma_of_m(m, c, hx, hy, hz, axes[o])
+        _gamma_ranks(x, v, orders, border, n_member, centres, hull_d, src_d2, src_i, gamma, axes)
     if want_nn:
         nn_min = np.inf
         nn_sum = 0.0
@@ -587,6 +625,18 @@ def _snapshot_parallel(X, V, orders, border, hull_d, n_keep, want_nn, R, g, w, d
     for b in prange(X.shape[0]):
         _flock(X[b], V[b], orders, border, hull_d[b], n_keep, want_nn, R, g[b], w[b], d[b],
                ix[b], c[b], s[b], grid)  # fmt: skip
+
+
+@njit(cache=True)
+def _sphere_serial(X, V, idx, orders, g, w):  # type: ignore[no-untyped-def]
+    for b in range(X.shape[0]):
+        _sphere_on_neighbours(X[b], V[b], idx[b], orders, g[b], w[b])
+
+
+@njit(cache=True, parallel=True)
+def _sphere_parallel(X, V, idx, orders, g, w):  # type: ignore[no-untyped-def]
+    for b in prange(X.shape[0]):
+        _sphere_on_neighbours(X[b], V[b], idx[b], orders, g[b], w[b])
 
 
 @njit(cache=True)
@@ -640,6 +690,23 @@ def _threads_for(B: int, N: int) -> int:
     if B < PARALLEL_MIN_FLOCKS:
         return 1
     return _threads.region_threads(B, B * N * MEASURE_COST_S)
+
+
+def _by_flock(serial: Any, parallel: Any, B: int, N: int, args: tuple[Any, ...]) -> None:
+    """Run a batch driver over B flocks of N agents: `parallel` (`_threads_for`) or `serial`."""
+    threads = _threads_for(B, N)
+    if threads < 2:
+        serial(*args)
+        return
+    # Chunks of one flock handed out dynamically: a thread descheduled by
+    # another process delays one flock, not a static half of the batch.
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        with numba.parallel_chunksize(1):
+            parallel(*args)
+    finally:
+        numba.set_num_threads(before)
 
 
 class Request(NamedTuple):
@@ -709,20 +776,29 @@ def snapshot(
     hull = np.zeros((B, N)) if hull_d is None else hull_d
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip
-    threads = _threads_for(B, N)
-    if threads >= 2:
-        # Chunks of one flock handed out dynamically: a thread descheduled by
-        # another process delays one flock, not a static half of the batch.
-        before = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
-            with numba.parallel_chunksize(1):
-                _snapshot_parallel(*args)
-        finally:
-            numba.set_num_threads(before)
-    else:
-        _snapshot_serial(*args)
+    _by_flock(_snapshot_serial, _snapshot_parallel, B, N, args)
     return gamma, axes, dist, idx, count_R, stats
+
+
+def sphere_on_neighbours(
+    X: np.ndarray, V: np.ndarray, idx: np.ndarray, orders: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Border "sphere" of B flocks from a snapshot's kept neighbour indices. Inputs checked.
+
+    Args:
+        X: (B, N, 3) C-contiguous float64 positions in m, the snapshot's state.
+        V: (B, N, 3) its velocities.
+        idx: (B, N, k) int64 C-contiguous: the snapshot's neighbour indices of the
+            whole flock (`snapshot`'s idx), k >= max(orders).
+        orders: (m,) int64 ranks, 1 <= n <= k.
+
+    Returns:
+        gamma (B, m), axes (B, m, 3): those `snapshot` gives with border 1.
+    """
+    B, N, _ = X.shape
+    gamma, axes = np.empty((B, orders.shape[0])), np.empty((B, orders.shape[0], 3))
+    _by_flock(_sphere_serial, _sphere_parallel, B, N, (X, V, idx, orders, gamma, axes))
+    return gamma, axes
 
 
 def polarization(V: np.ndarray) -> np.ndarray:

@@ -599,6 +599,39 @@ def gamma_profile(
     return gamma(x, v, list(range(1, k + 1)), border)
 
 
+def gamma_sphere_of(snap: Snapshot, X: npt.ArrayLike, V: npt.ArrayLike, n_max: int) -> FloatArray:
+    """gamma_t(n), n = 1..n_max, under border "sphere" from a snapshot that kept neighbours.
+
+    The same values as `gamma_profile(X, V, n_max, "sphere")`, bit for bit,
+    without a second neighbour search: the sphere border's neighbour lists are
+    the whole flock's, which a snapshot of the same state with `n_neighbours >=
+    n_max` holds (`snap.nn_idx`; e.g. the one the frame kernel measured,
+    `flock_env.observation.advance_interval(..., n_neighbours=n_max)`).
+
+    Args:
+        snap: The Snapshot of the state (X, V).
+        X: (B, N, 3) positions in m.
+        V: (B, N, 3) velocities.
+        n_max: Largest rank, 1 <= n_max <= the snapshot's kept neighbours.
+
+    Returns:
+        (B, n_max) gamma_t(n); NaN where dropped.
+
+    Raises:
+        ValueError: On bad shapes or non-finite input, or too few kept neighbours.
+    """
+    x, v = _as_xv(X, V)
+    k = _check_order(n_max, x.shape[-2], "n_max")
+    idx = np.ascontiguousarray(snap.nn_idx, dtype=np.int64)
+    if idx.ndim != 3 or idx.shape[:2] != x.shape[:2] or idx.shape[2] < k:
+        raise ValueError(
+            f"the snapshot keeps neighbour indices of shape {idx.shape}; n_max = {k} "
+            f"needs (B, N, >= {k}) for X of shape {x.shape}"
+        )
+    orders = np.arange(1, k + 1, dtype=np.int64)
+    return _measure.sphere_on_neighbours(_flat(x), _flat(v), idx, orders)[0]
+
+
 def anisotropy_axis(X: npt.ArrayLike, n: int = 1) -> FloatArray:
     """W of gamma_t(n) with every agent a centre (border "none"), for drawing the flock's frame.
 

@@ -329,6 +329,7 @@ def sample_intervals(
     border: Border = "none",
     on_sample: Callable[[int, Interval], None] | None = None,
     stop_at_event: bool = False,
+    n_neighbours: int = 0,
 ) -> Observation:
     """The sampled part of an observation (SPEC 6): n_samples intervals from (X, V).
 
@@ -352,6 +353,8 @@ def sample_intervals(
             others, so theirs are the numbers of a run without stops). A stopped
             flock's first event is recorded; an event it would have had later
             (say a breaking-up after its collision) is not.
+        n_neighbours: Neighbour distances and indices per agent that each
+            interval's snapshot keeps (`advance_interval`), for `on_sample`.
 
     Returns:
         The Observation: per-sample gamma_t, the trial's gamma(n) (mean of its valid
@@ -375,7 +378,9 @@ def sample_intervals(
             break
         W = weights(X, V)
         if flying.size == B:  # the whole batch: no copies
-            iv = advance_interval(X, V, W, params, r0, n_max=n_max, border=border)
+            iv = advance_interval(
+                X, V, W, params, r0, n_max=n_max, border=border, n_neighbours=n_neighbours
+            )
             X, V, owned = iv.X, iv.V, True
         else:
             if not owned:
@@ -383,6 +388,7 @@ def sample_intervals(
             iv = advance_interval(
                 X[flying], V[flying], np.asarray(W)[flying], params,
                 None if r0 is None else r0[flying], n_max=n_max, border=border,
+                n_neighbours=n_neighbours,
             )  # fmt: skip
             X[flying], V[flying] = iv.X, iv.V
         gamma_t[flying, t] = iv.gamma

@@ -62,6 +62,17 @@ class _NoBar:
         pass
 
 
+#: From this largest rank n_max on, `observe_batch` measures the sphere border
+#: from the neighbours each interval's snapshot kept (`measures.gamma_sphere_of`)
+#: instead of searching them again; the numbers are the same bit for bit.
+#: `python -m benchmarks.sphere_kept --model M --n-max N` (128 trials, borders
+#: none, sphere, sphere_only, both paths alternated 4 times in one process, best
+#: of 4; 21 December, quiet machine), time kept / searched: metric 0.97 at
+#: n_max = 1, 0.995 at 5, 0.825 at 25; topological 0.948 at 25. An earlier A/B
+#: of the same kind gave 1.06-1.26 at n_max = 1, hence no keeping below 5.
+SPHERE_FROM_KEPT_N: int = 5
+
+
 def observe_batch(
     params: FlockParams,
     J: npt.ArrayLike,
@@ -103,18 +114,27 @@ def observe_batch(
     coll_s = np.zeros(B, dtype=bool)
     broke_s = np.zeros(B, dtype=bool)
 
+    # The sphere border ranks the whole flock's neighbours, as "none" does: the
+    # interval's own snapshot keeps them, so that border needs no second search
+    # (from SPHERE_FROM_KEPT_N ranks on, where that is faster).
+    keep = n_max if "sphere" in others and n_max >= SPHERE_FROM_KEPT_N else 0
+
     def measure_more(t: int, iv: Interval) -> None:
         # The other borders, and SPEC section 5's tests on the sample-time state,
         # from the state the first border was measured on.
         for b in others:
-            extra[b][:, t] = measures.gamma_profile(iv.X, iv.V, n_max=n_max, border=b)
+            if b == "sphere" and keep:
+                extra[b][:, t] = measures.gamma_sphere_of(iv.measured, iv.X, iv.V, n_max)
+            else:
+                extra[b][:, t] = measures.gamma_profile(iv.X, iv.V, n_max=n_max, border=b)
         if sample_events:
             np.logical_or(coll_s, measures.collided(iv.X, params.body_length), out=coll_s)
             np.logical_or(broke_s, measures.broke_up(iv.X, params.break_radius), out=broke_s)
 
     obs = sample_intervals(
-        X, V, lambda _X, _V: Jb, params, r0, n_max=n_max, border=first, on_sample=measure_more
-    )
+        X, V, lambda _X, _V: Jb, params, r0, n_max=n_max, border=first, on_sample=measure_more,
+        n_neighbours=keep,
+    )  # fmt: skip
     gamma_t = {b: obs.gamma_t if b == first else extra[b] for b in borders}
     collided, broke, collision = obs.collided, obs.broke_up, obs.collision_frame
     if not sample_events:
