@@ -834,8 +834,27 @@ def _select_unrolled(
                 c = tj if less else c
 
 
-#: Largest int64: the key of "no agent" (self, and empty ranks) in `_select_keys`.
-_NO_KEY = np.iinfo(np.int64).max
+@intrinsic
+def _key_bits(typingctx, x):  # type: ignore[no-untyped-def]
+    """A float64 rounded to float32 (to nearest), its bits read as an int32.
+
+    Rounding is monotone (a <= b gives f32(a) <= f32(b)), and non-negative
+    floats order as their bits, so the bits of f32(r^2) order as the squared
+    distances do except where two of them round together. 32-bit keys put 8
+    agents in an AVX2 register (16 with AVX-512) and their min and max are
+    single instructions on every x86-64 with AVX2, where the int64 ones are not.
+    """
+    if not isinstance(x, types.Float):
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(builder.fptrunc(args[0], ir.FloatType()), ir.IntType(32))
+
+    return types.int32(types.float64), codegen
+
+
+#: Largest int32: the key of "no agent" (self, and empty ranks) in `_select_keys`.
+_NO_KEY = np.int32(np.iinfo(np.int32).max)
 
 
 @njit(inline="always")
@@ -849,22 +868,22 @@ def _select_keys(
     keys: np.ndarray,
     topd: np.ndarray,
     topj: np.ndarray,
-) -> bool:
-    """`_select_unrolled` by one int64 key per pair; False where it cannot vouch for the result.
+) -> int:
+    """`_select_unrolled` by one int32 key per pair; returns the number of agents redone.
 
-    The key of (i, j) is the bits of r_ij^2 (which order as the distances do)
-    with the lowest L bits replaced by j (N <= 2^L): one integer, ordered by
-    (r^2 truncated to its top bits, j), so that each compare-exchange of the
-    chain is a min and a max (about a quarter of the operations of the
-    (distance, index) pair chain). keys (K + 1, N) int64 scratch holds the K + 1
-    smallest keys of every agent. The truncated order equals the (distance,
-    index) order except between distances that share their top bits and still
-    differ (relative difference below 2^(L - 52)); where such a pair could
-    change the set or the order of the K nearest (two consecutive keys of the
-    K + 1 with equal top bits: different distances, or the K-th and the
-    (K + 1)-th), it returns False and the caller runs `_select_unrolled`. So the
-    neighbours, their order and topd (recomputed by `_grid.sq_dist`, as in the
-    pass and the chain) are always those of `_select_unrolled`.
+    The key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest
+    L bits replaced by j (N <= 2^L): one integer, ordered by (f32(r^2)
+    truncated to its top 31 - L bits, j), so that each compare-exchange of the
+    chain is one min and one max. keys (K + 1, >= m) int32 scratch holds the
+    K + 1 smallest keys of every agent. The truncated order equals the
+    (distance, index) order except between distances that share their top bits
+    and still differ (relative difference below about 2^(L - 23)); where such a
+    pair could change the set or the order of an agent's K nearest (two
+    consecutive keys of the K + 1 with equal top bits: different distances, or
+    the K-th and the (K + 1)-th), that agent alone is selected again, exactly,
+    by `_grid._insert` over all j. So the neighbours, their order and topd
+    (recomputed by `_grid.sq_dist`, as in the pass and the chain) are always
+    those of `_select_unrolled`.
     """
     px = P[0]
     py = P[1]
@@ -874,7 +893,8 @@ def _select_keys(
     L = 1
     while (1 << L) < N:
         L += 1
-    low = (1 << L) - 1
+    low = np.int32((1 << L) - 1)
+    high = np.int32(~low)
     for k in range(K + 1):
         for ii in range(m):
             keys[k, ii] = _NO_KEY
@@ -883,16 +903,20 @@ def _select_keys(
         yj = y[j]
         zj = z[j]
         fj = float(j)
+        jj = np.int32(j)
         for ii in range(m):
             d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            key = (_bits_of(d) & ~low) | j
+            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
+            key = np.int32((_key_bits(d) & high) | jj)
             key = _NO_KEY if pi[ii] == fj else key
             for k in range(K + 1):
                 t = keys[k, ii]
                 keys[k, ii] = min(key, t)
                 key = max(key, t)
+    redone = 0
     for ii in range(m):
         prev = -1.0
+        exact = True
         for k in range(K):
             key = keys[k, ii]
             if key == _NO_KEY:
@@ -902,14 +926,25 @@ def _select_keys(
             j = key & low
             d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
             if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
-                return False  # distances that differ but share their top bits
+                exact = False  # distances that differ but share their top bits
+                break
             topd[k, ii] = d
             topj[k, ii] = float(j)
             prev = d
         nxt = keys[K, ii]
         if nxt != _NO_KEY and (nxt >> L) == (keys[K - 1, ii] >> L):
-            return False  # the K-th and the (K + 1)-th share their top bits
-    return True
+            exact = False  # the K-th and the (K + 1)-th share their top bits
+        if not exact:
+            redone += 1
+            i = int(pi[ii])
+            for k in range(K):
+                topd[k, ii] = np.inf
+                topj[k, ii] = -1.0
+            for j in range(N):
+                if j != i:
+                    d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
+                    _grid._insert(d, float(j), K, topd, topj, ii)
+    return redone
 
 
 @njit(inline="always")
@@ -1115,9 +1150,8 @@ def _frame_topological(
     else:
         _gather(x, y, z, ids, lo, hi, P)
         if n_c == UNROLLED_NC:
-            keys = P[4 : 5 + UNROLLED_NC].view(np.int64)
-            if not _select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj):
-                _select_unrolled(x, y, z, P, m, UNROLLED_NC, topd, topj)
+            keys = P[4 : 5 + UNROLLED_NC].view(np.int32)
+            _select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj)
         else:
             _select_generic(x, y, z, P, m, n_c, topd, topj, cur)
     nearest = opt[O_NEAREST] != 0

@@ -1,9 +1,10 @@
-"""flock_env._kernels: the topological selection by int64 keys equals the pair chain.
+"""flock_env._kernels: the topological selection by int32 keys equals the pair chain.
 
 `_select_keys` must give the neighbours, their order and their squared
-distances of `_select_unrolled` bit for bit, or report that it cannot (near-ties:
-distances that share their top bits), in which case the frame runs
-`_select_unrolled`. Both are called here directly, on the same gathered block.
+distances of `_select_unrolled` bit for bit. Where its keys cannot vouch for an
+agent (near-ties: distances that differ but share their keys' top bits) it
+selects that agent again exactly, and counts it. Both are called here
+directly, on the same gathered block.
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ K = _kernels.UNROLLED_NC
 
 def _both(
     X: FloatArray, serve: npt.NDArray[np.int64] | None = None
-) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """(keys ok, topd, topj by keys, topd, topj by the chain) of the agents `serve`
+) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(agents redone, topd, topj by keys, topd, topj by the chain) of the agents `serve`
     (default all) of one flock X (N, 3), gathered into one block as a frame does."""
     N = X.shape[0]
     serve = np.arange(N) if serve is None else serve
@@ -33,20 +34,20 @@ def _both(
     P = np.zeros((19, N))
     P[:3, :m] = X[serve].T
     P[3, :m] = serve
-    keys = np.zeros((K + 1, N), dtype=np.int64)
+    keys = np.zeros((K + 1, N), dtype=np.int32)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     d2, j2 = np.full((K, N), 7.0), np.full((K, N), 7.0)
-    ok = _kernels._select_keys(x, y, z, P, m, K, keys, d1, j1)
+    redone = _kernels._select_keys(x, y, z, P, m, K, keys, d1, j1)
     _kernels._select_unrolled(x, y, z, P, m, K, d2, j2)
-    return ok, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
+    return redone, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
 
 
 @pytest.mark.parametrize("N", [2, 5, 7, 60, 399])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_keys_equal_the_chain_on_random_states(N: int, seed: int) -> None:
     X = np.random.default_rng(seed * 1000 + N).uniform(-4.0, 4.0, size=(N, 3))
-    ok, d1, j1, d2, j2 = _both(X)
-    assert ok
+    redone, d1, j1, d2, j2 = _both(X)
+    assert redone < N  # the keys decided (nearly) every agent
     np.testing.assert_array_equal(d1, d2)  # inf and -1 where fewer than K others
     np.testing.assert_array_equal(j1, j2)
 
@@ -58,23 +59,22 @@ def test_keys_equal_the_chain_with_exact_ties() -> None:
     X[9:14] = X[20]
     X[30:36] = X[0] + np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0],
                                 [0, 0, 1.0], [0, 0, -1.0]])  # fmt: skip
-    ok, d1, j1, d2, j2 = _both(X)
-    if ok:  # ties at the K-th rank make the keys defer to the chain
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_array_equal(j1, j2)
+    _, d1, j1, d2, j2 = _both(X)
+    np.testing.assert_array_equal(d1, d2)
+    np.testing.assert_array_equal(j1, j2)
 
 
 def _near_tie(N: int, rank: int) -> FloatArray:
     """Agent 0 at the origin; on the x axis its neighbours at ranks 0..K, where the
-    ones at ranks `rank` and `rank` + 1 have squared distances that differ but share
-    their top bits, the nearer of the two at the higher index."""
+    ones at ranks `rank` and `rank` + 1 have squared distances that differ but whose
+    keys share their top bits, the nearer of the two at the higher index."""
     L = int(np.ceil(np.log2(N)))
     X = np.zeros((N, 3))
     X[1:, 1] = 50.0 + np.arange(N - 1)  # the rest far away
     r = 1.0 + 0.1 * np.arange(K + 1)
     ra = r[rank]
     rb = ra
-    bits = lambda v: int(np.array(v * v).view(np.int64))  # noqa: E731
+    bits = lambda v: int(np.float32(v * v).view(np.int32))  # noqa: E731  (`_key_bits`)
     while True:  # the next double whose square differs in the low L bits only
         rb = np.nextafter(rb, np.inf)
         if rb * rb != ra * ra:
@@ -93,17 +93,18 @@ def _near_tie(N: int, rank: int) -> FloatArray:
 
 
 @pytest.mark.parametrize("rank", [0, 2, K - 1])
-def test_near_ties_defer_to_the_chain(rank: int) -> None:
-    """Inside the K (order) and at the K-th rank (the set): the keys cannot vouch."""
+def test_near_ties_are_selected_again_exactly(rank: int) -> None:
+    """Inside the K (order) and at the K-th rank (the set): the keys cannot vouch,
+    and the agent is selected again; the result is the chain's."""
     X = _near_tie(16, rank)
-    ok, *_ = _both(X, np.array([0]))
-    assert not ok
-    # The same agent among others: the whole block defers.
-    ok, *_ = _both(X, np.array([5, 0, 9]))
-    assert not ok
+    for serve in ([0], [5, 0, 9]):
+        redone, d1, j1, d2, j2 = _both(X, np.array(serve))
+        assert redone >= 1
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_array_equal(j1, j2)
     # Another agent, without a near-tie of its own: the keys hold.
-    ok, d1, j1, d2, j2 = _both(X, np.array([15]))
-    assert ok
+    redone, d1, j1, d2, j2 = _both(X, np.array([15]))
+    assert redone == 0
     np.testing.assert_array_equal(d1, d2)
     np.testing.assert_array_equal(j1, j2)
 
