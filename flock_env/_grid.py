@@ -148,18 +148,24 @@ def cell_coords(
 
 
 @njit(inline="always")
-def _free(v: float, c: int, s: int, n: int, o: float, h: float) -> tuple[float, bool]:
-    """Along one axis, the margin of the visited cells c - s .. c + s around v.
+def free_span(v: float, c0: int, c1: int, n: int, o: float, h: float) -> tuple[float, bool]:
+    """Along one axis, the margin around v of the visited cells c0 .. c1 (of n, side h m).
 
     Returns (distance in m from v to the nearest face with unvisited cells beyond
     it, inf if none; whether no face has).
     """
     free = np.inf
-    if c - s > 0:
-        free = v - (o + (c - s) * h)
-    if c + s < n - 1:
-        free = min(free, o + (c + s + 1) * h - v)
-    return free, c - s <= 0 and c + s >= n - 1
+    if c0 > 0:
+        free = v - (o + c0 * h)
+    if c1 < n - 1:
+        free = min(free, o + (c1 + 1) * h - v)
+    return free, c0 <= 0 and c1 >= n - 1
+
+
+@njit(inline="always")
+def _free(v: float, c: int, s: int, n: int, o: float, h: float) -> tuple[float, bool]:
+    """`free_span` of the cells c - s .. c + s."""
+    return free_span(v, c - s, c + s, n, o, h)
 
 
 @njit(inline="always")
@@ -257,12 +263,14 @@ def sort_by_cell(v: np.ndarray, order: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def knn_cell_side(x: np.ndarray, y: np.ndarray, z: np.ndarray, k: int) -> float:
-    """Cell side in m for a k-NN grid: about _KNN_PER_CELL x k / 6 agents per cell."""
+def knn_cell_side(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, k: int, per_cell: float = _KNN_PER_CELL
+) -> float:
+    """Cell side in m for a k-NN grid: about per_cell x k / 6 agents per cell."""
     N = x.shape[0]
     vol = max(x.max() - x.min(), 1e-9) * max(y.max() - y.min(), 1e-9)
     vol *= max(z.max() - z.min(), 1e-9)
-    return (vol * _KNN_PER_CELL * max(k, 1) / 6.0 / N) ** (1.0 / 3.0)
+    return (vol * per_cell * max(k, 1) / 6.0 / N) ** (1.0 / 3.0)
 
 
 @njit(cache=True)

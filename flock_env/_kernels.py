@@ -858,6 +858,107 @@ _NO_KEY = np.int32(np.iinfo(np.int32).max)
 
 
 @njit(inline="always")
+def _key_shift(N: int) -> int:
+    """L: the low bits of a key that hold the index j, the least with N <= 2^L."""
+    L = 1
+    while (1 << L) < N:
+        L += 1
+    return L
+
+
+@njit(inline="always")
+def _key_chain(
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
+    pi: np.ndarray,
+    m: int,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    cz: np.ndarray,
+    q0: int,
+    q1: int,
+    K: int,
+    keys: np.ndarray,
+    L: int,
+    label=None,
+) -> None:
+    """Push the candidates q0..q1-1 through the K + 1 smallest keys of the agents ii < m.
+
+    px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
+    the candidates' positions (m), candidate q being agent label[q] (or q). The
+    key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest L
+    bits replaced by j; i itself gets _NO_KEY. For each candidate the loop over
+    ii is branch-free and vectorises: the key enters every agent's sorted keys
+    (K + 1, >= m) int32 by a chain of K + 1 compare-exchanges, each one min and
+    one max.
+    """
+    high = np.int32(~((1 << L) - 1))
+    for q in range(q0, q1):
+        xj = cx[q]
+        yj = cy[q]
+        zj = cz[q]
+        j = q if label is None else label[q]
+        fj = float(j)
+        jj = np.int32(j)
+        for ii in range(m):
+            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
+            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
+            key = np.int32((_key_bits(d) & high) | jj)
+            key = _NO_KEY if pi[ii] == fj else key
+            for k in range(K + 1):
+                t = keys[k, ii]
+                keys[k, ii] = min(key, t)
+                key = max(key, t)
+
+
+@njit(inline="always")
+def _key_decode(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    xi: float,
+    yi: float,
+    zi: float,
+    keys: np.ndarray,
+    ii: int,
+    K: int,
+    L: int,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    col: int,
+) -> bool:
+    """Agent ii's K nearest from its keys into column col of topd, topj; False if they cannot vouch.
+
+    x, y, z (N,): the flock's positions (m); (xi, yi, zi): the agent's. The keys
+    order as (distance, index) except between distances that share their top
+    31 - L bits and still differ (relative difference below about 2^(L - 23)).
+    Where such a pair could change the set or the order of the K nearest (two
+    consecutive keys of the K + 1 with equal top bits: different distances, or
+    the K-th and the (K + 1)-th) it returns False and the caller selects the
+    agent again exactly. topd is recomputed by `_grid.sq_dist` (as in the pass),
+    inf and index -1 where there are fewer than K candidates.
+    """
+    low = (1 << L) - 1
+    prev = -1.0
+    for k in range(K):
+        key = keys[k, ii]
+        if key == _NO_KEY:
+            topd[k, col] = np.inf
+            topj[k, col] = -1.0
+            continue
+        j = key & low
+        d = _grid.sq_dist(xi, yi, zi, x[j], y[j], z[j])  # as in the pass
+        if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
+            return False  # distances that differ but share their top bits
+        topd[k, col] = d
+        topj[k, col] = float(j)
+        prev = d
+    nxt = keys[K, ii]
+    return nxt == _NO_KEY or (nxt >> L) != (keys[K - 1, ii] >> L)  # else the K-th and the next tie
+
+
+@njit(inline="always")
 def _select_keys(
     x: np.ndarray,
     y: np.ndarray,
@@ -871,79 +972,140 @@ def _select_keys(
 ) -> int:
     """`_select_unrolled` by one int32 key per pair; returns the number of agents redone.
 
-    The key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest
-    L bits replaced by j (N <= 2^L): one integer, ordered by (f32(r^2)
-    truncated to its top 31 - L bits, j), so that each compare-exchange of the
-    chain is one min and one max. keys (K + 1, >= m) int32 scratch holds the
-    K + 1 smallest keys of every agent. The truncated order equals the
-    (distance, index) order except between distances that share their top bits
-    and still differ (relative difference below about 2^(L - 23)); where such a
-    pair could change the set or the order of an agent's K nearest (two
-    consecutive keys of the K + 1 with equal top bits: different distances, or
-    the K-th and the (K + 1)-th), that agent alone is selected again, exactly,
-    by `_grid._insert` over all j. So the neighbours, their order and topd
-    (recomputed by `_grid.sq_dist`, as in the pass and the chain) are always
-    those of `_select_unrolled`.
+    One `_key_chain` over all j, so that each compare-exchange of the chain is
+    one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
+    int32 scratch. Where `_key_decode` cannot vouch for an agent, that agent
+    alone is selected again, exactly, by `_grid._insert` over all j. So the
+    neighbours, their order and topd are always those of `_select_unrolled`.
     """
     px = P[0]
     py = P[1]
     pz = P[2]
     pi = P[3]
     N = x.shape[0]
-    L = 1
-    while (1 << L) < N:
-        L += 1
-    low = np.int32((1 << L) - 1)
-    high = np.int32(~low)
+    L = _key_shift(N)
     for k in range(K + 1):
         for ii in range(m):
             keys[k, ii] = _NO_KEY
-    for j in range(N):
-        xj = x[j]
-        yj = y[j]
-        zj = z[j]
-        fj = float(j)
-        jj = np.int32(j)
-        for ii in range(m):
-            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
-            key = np.int32((_key_bits(d) & high) | jj)
-            key = _NO_KEY if pi[ii] == fj else key
-            for k in range(K + 1):
-                t = keys[k, ii]
-                keys[k, ii] = min(key, t)
-                key = max(key, t)
+    _key_chain(px, py, pz, pi, m, x, y, z, 0, N, K, keys, L)
     redone = 0
     for ii in range(m):
-        prev = -1.0
-        exact = True
+        if _key_decode(x, y, z, px[ii], py[ii], pz[ii], keys, ii, K, L, topd, topj, ii):
+            continue
+        redone += 1
+        i = int(pi[ii])
         for k in range(K):
-            key = keys[k, ii]
-            if key == _NO_KEY:
-                topd[k, ii] = np.inf
-                topj[k, ii] = -1.0
-                continue
-            j = key & low
-            d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
-            if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
-                exact = False  # distances that differ but share their top bits
+            topd[k, ii] = np.inf
+            topj[k, ii] = -1.0
+        for j in range(N):
+            if j != i:
+                d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
+                _grid._insert(d, float(j), K, topd, topj, ii)
+    return redone
+
+
+#: Agents per block of the grid's key selection (`_select_grid_keys`), at most.
+_LANES = 32
+#: Blocks are padded to at least this many agents (the compiled loop over a
+#: block's agents is a vector loop from 24 agents on; below, scalar code, about
+#: 4x slower per pair, measured on Zen 3).
+_MIN_LANES = 24
+#: At most this many cells along x in one block (the block searches its x-run of
+#: cells widened by one, times the 3 x 3 rows around it).
+_BLOCK_CELLS = 8
+#: Agents per cell of the grid of the key selection, per 6 neighbours, over the
+#: bounding box (`_grid.knn_cell_side`): large enough that the 6 nearest are
+#: nearly always within the searched cells.
+KEYS_PER_CELL = 1.5
+
+
+@njit(inline="always")
+def _select_grid_keys(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    ids: np.ndarray,
+    lo: int,
+    hi: int,
+    K: int,
+    geom: np.ndarray,
+    start: np.ndarray,
+    order: np.ndarray,
+    Q: np.ndarray,
+    P: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+) -> int:
+    """T_i of the agents ids[lo..hi-1] with the grid, by int32 keys; returns the agents redone.
+
+    Consecutive agents in one x-row of cells (at most _BLOCK_CELLS cells, _LANES
+    agents: the agents go in cell order) form a block, gathered into P[0:4, :8]
+    (padded with its first agent). Its candidates are the agents of the cells
+    around it: its cells widened by one along x, in the 3 x 3 rows around its
+    row, each a contiguous run of Q (positions sorted by cell) labelled by
+    order; they go through `_key_chain` at once for the block. An agent keeps
+    the result where `_key_decode` vouches for it and its K-th is strictly
+    nearer than every unsearched cell (`_grid.free_span`); else it is selected
+    again, exactly, by `_grid.knn_one`. So the neighbours, their order and topd
+    are those of the all-pairs selection. Column a - lo of topd, topj (K, M) is
+    agent ids[a]'s.
+    """
+    N = x.shape[0]
+    L = _key_shift(N)
+    keys = P[4 : 5 + K].view(np.int32)
+    h = geom[3]
+    redone = 0
+    a = lo
+    while a < hi:
+        i = ids[a]
+        cx0, cy, cz, nx, ny, nz = _grid.cell_coords(x[i], y[i], z[i], geom)
+        cx1 = cx0
+        n = 1
+        while a + n < hi and n < _LANES:
+            k = ids[a + n]
+            c = _grid.cell_coords(x[k], y[k], z[k], geom)
+            if c[1] != cy or c[2] != cz or c[0] < cx0 or c[0] >= cx0 + _BLOCK_CELLS:
                 break
-            topd[k, ii] = d
-            topj[k, ii] = float(j)
-            prev = d
-        nxt = keys[K, ii]
-        if nxt != _NO_KEY and (nxt >> L) == (keys[K - 1, ii] >> L):
-            exact = False  # the K-th and the (K + 1)-th share their top bits
-        if not exact:
+            cx1 = max(cx1, c[0])
+            n += 1
+        lanes = max(_MIN_LANES, (n + 7) // 8 * 8)
+        for ii in range(lanes):
+            k = ids[a + min(ii, n - 1)]
+            P[0, ii] = x[k]
+            P[1, ii] = y[k]
+            P[2, ii] = z[k]
+            P[3, ii] = float(k)
+            for r in range(K + 1):
+                keys[r, ii] = _NO_KEY
+        g0 = max(cx0 - 1, 0)
+        g1 = min(cx1 + 1, nx - 1)
+        y0 = max(cy - 1, 0)
+        y1 = min(cy + 1, ny - 1)
+        z0 = max(cz - 1, 0)
+        z1 = min(cz + 1, nz - 1)
+        for gz in range(z0, z1 + 1):
+            for gy in range(y0, y1 + 1):
+                base = nx * (gy + ny * gz)
+                _key_chain(
+                    P[0], P[1], P[2], P[3], lanes, Q[0], Q[1], Q[2],
+                    start[base + g0], start[base + g1 + 1], K, keys, L, order,
+                )  # fmt: skip
+        for ii in range(n):
+            k = ids[a + ii]
+            col = a + ii - lo
+            xk = x[k]
+            yk = y[k]
+            zk = z[k]
+            if _key_decode(x, y, z, xk, yk, zk, keys, ii, K, L, topd, topj, col):
+                fx, ox = _grid.free_span(xk, g0, g1, nx, geom[0], h)
+                fy, oy = _grid.free_span(yk, y0, y1, ny, geom[1], h)
+                fz, oz = _grid.free_span(zk, z0, z1, nz, geom[2], h)
+                free = min(fx, fy, fz)
+                if (ox and oy and oz) or (free > 0.0 and topd[K - 1, col] < free * free):
+                    continue
             redone += 1
-            i = int(pi[ii])
-            for k in range(K):
-                topd[k, ii] = np.inf
-                topj[k, ii] = -1.0
-            for j in range(N):
-                if j != i:
-                    d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
-                    _grid._insert(d, float(j), K, topd, topj, ii)
+            _grid.knn_one(k, xk, yk, zk, Q[0], Q[1], Q[2], geom, start, order, K, topd, topj, col)
+        a += n
     return redone
 
 
@@ -1141,7 +1303,9 @@ def _frame_topological(
     m = hi - lo
     # T_i of agents ids[lo..hi-1]: the grid from GRID_MIN_N agents, else all pairs
     # (the n_c of the paper with the unrolled selection).
-    if opt[O_GRID]:
+    if opt[O_GRID] and n_c == UNROLLED_NC and x.shape[0] >= _LANES:  # P holds a block
+        _select_grid_keys(x, y, z, ids, lo, hi, n_c, geom, start, order, Q, P, topd, topj)
+    elif opt[O_GRID]:
         for ii in range(m):
             i = ids[lo + ii]
             _grid.knn_one(
@@ -1202,7 +1366,8 @@ def _prepare(
     if opt[O_MODEL] == 0:
         h = max(prm[P_R], prm[P_R0])
     else:
-        h = _grid.knn_cell_side(x, y, z, opt[O_NC])
+        per_cell = KEYS_PER_CELL if opt[O_NC] == UNROLLED_NC else _grid._KNN_PER_CELL
+        h = _grid.knn_cell_side(x, y, z, opt[O_NC], per_cell)
     _grid.build(x, y, z, h, geom[b], start[b], order[b])
     ncol = 7 if opt[O_MODEL] == 0 else 3
     for q in range(x.shape[0]):

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from flock_env import _kernels
+from flock_env import _grid, _kernels, dynamics
 from flock_env.dynamics import simulate
 from flock_env.params import TopologicalParams
 from tests.reference import reference_topological_step, unit
@@ -121,3 +121,72 @@ def test_frame_with_a_near_tie_at_the_kth_rank_takes_the_true_neighbours() -> No
     got = simulate(X, V, J, tp, 1, r0, search="pairs").V
     _, ref = reference_topological_step(X, V, J, r0, tp)
     np.testing.assert_allclose(got[0, 0], ref[0, 0], rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------- the grid path
+
+
+def _grid_of(X: FloatArray) -> tuple[FloatArray, ...]:
+    """(x, y, z, geom, start, order): the key selection's grid of one flock X (N, 3)."""
+    N = X.shape[0]
+    x, y, z = (np.ascontiguousarray(X[:, c]) for c in range(3))
+    geom = np.empty(7)
+    start = np.empty(_grid.max_cells(N) + 1, dtype=np.int64)
+    order = np.empty(N, dtype=np.int64)
+    h = _grid.knn_cell_side(x, y, z, K, _kernels.KEYS_PER_CELL)
+    _grid.build(x, y, z, h, geom, start, order)
+    return x, y, z, geom, start, order
+
+
+def _grid_both(
+    X: FloatArray, serve: npt.NDArray[np.int64]
+) -> tuple[int, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(agents redone, topd, topj by `_select_grid_keys`, topd, topj by the all-pairs
+    chain) of the agents `serve` (in that order) of one flock X (N, 3)."""
+    N = X.shape[0]
+    x, y, z, geom, start, order = _grid_of(X)
+    Q = np.ascontiguousarray(X[order].T)
+    P = np.zeros((19, N))
+    m = len(serve)
+    d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
+    ids = np.concatenate([[0, 0], serve]).astype(np.int64)  # served from lo = 2
+    redone = _kernels._select_grid_keys(x, y, z, ids, 2, 2 + m, K, geom, start, order, Q, P, d1, j1)
+    _, _, _, d2, j2 = _both(X, serve)
+    return redone, d1[:, :m], j1[:, :m], d2, j2
+
+
+def _grid_flock(seed: int) -> FloatArray:
+    """A ball of 700 agents at the paper's density, a denser clump, a few outliers."""
+    rng = np.random.default_rng(seed)
+    p = TopologicalParams(n_agents=700)
+    X = dynamics.initial_state(p, 1, rng)[0][0]
+    X[:60] = X[60] + rng.normal(scale=0.05, size=(60, 3))  # a clump
+    X[690:] += rng.normal(scale=30.0, size=(10, 3))  # far outliers: few cell neighbours
+    return X
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_grid_keys_equal_the_chain(seed: int) -> None:
+    """Served in cell order (a frame of every agent) and in a random order."""
+    X = _grid_flock(seed)
+    order = _grid_of(X)[5].astype(np.int64)
+    for serve in (order, np.random.default_rng(seed).permutation(len(X))[:300]):
+        redone, d1, j1, d2, j2 = _grid_both(X, serve)
+        assert 0 < redone < len(serve) // 4  # the outliers are redone, most agents are not
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_array_equal(j1, j2)
+
+
+def test_grid_keys_with_exact_ties_and_near_ties() -> None:
+    """A lattice (every distance tied), coincident agents and a near-tie (agent 99's
+    two nearest, the nearer at the higher index)."""
+    g = np.arange(9, dtype=float) * 0.7
+    X = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)  # 729 agents
+    X[5] = X[17]
+    X[100] = X[99] + np.array([np.nextafter(0.35, 1.0), 0.0, 0.0])
+    X[101] = X[99] + np.array([0.35, 0.0, 0.0])
+    redone, d1, j1, d2, j2 = _grid_both(X, np.arange(len(X)))
+    assert redone > 0
+    assert j2[0, 99] == 101 and j2[1, 99] == 100
+    np.testing.assert_array_equal(d1, d2)
+    np.testing.assert_array_equal(j1, j2)
