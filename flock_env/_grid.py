@@ -21,6 +21,11 @@ Entry points for other modules:
     knn_flock(P, k, d2, idx, use_grid)  compiled (call it from numba): the k nearest
                                         other agents of every agent of one flock
     knn(X, k)                           Python: B flocks, returns (dist, idx)
+    select_keys, key_chain, key_decode  compiled: the k-NN selection by int32 keys
+                                        of the topological kernel (all pairs, and
+                                        its grid blocks)
+    insert_chain, sq_dist               compiled: the (distance, index) chain, and
+                                        the one squared distance of every k-NN
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 #: From this many agents on, neighbour searches use the grid (below, all pairs).
 #: Near the measured crossing point of the two (docs/MODEL.md, "Kernels").
@@ -345,6 +352,187 @@ def knn(X: np.ndarray, k: int, use_grid: int = -1) -> tuple[np.ndarray, np.ndarr
 
 
 __all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells", "sort_by_cell"]
+
+
+@intrinsic
+def _key_bits(typingctx, x):  # type: ignore[no-untyped-def]
+    """A float64 rounded to float32 (to nearest), its bits read as an int32.
+
+    Rounding is monotone (a <= b gives f32(a) <= f32(b)), and non-negative
+    floats order as their bits, so the bits of f32(r^2) order as the squared
+    distances do except where two of them round together. 32-bit keys put 8
+    agents in an AVX2 register (16 with AVX-512) and their min and max are
+    single instructions on every x86-64 with AVX2, where the int64 ones are not.
+    """
+    if not isinstance(x, types.Float):
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(builder.fptrunc(args[0], ir.FloatType()), ir.IntType(32))
+
+    return types.int32(types.float64), codegen
+
+
+#: Ranks of the compiled key selection of the topological kernel (its chain
+#: unrolled into registers): the n_c = 6 of the paper.
+KEY_RANKS = 6
+#: Largest int32: the key of "no agent" (self, and empty ranks) in `select_keys`.
+NO_KEY = np.int32(np.iinfo(np.int32).max)
+
+
+@njit(inline="always")
+def key_shift(N: int) -> int:
+    """L: the low bits of a key that hold the index j, the least with N <= 2^L."""
+    L = 1
+    while (1 << L) < N:
+        L += 1
+    return L
+
+
+@njit(inline="always")
+def key_chain(
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
+    pi: np.ndarray,
+    m: int,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    cz: np.ndarray,
+    q0: int,
+    q1: int,
+    K: int,
+    keys: np.ndarray,
+    L: int,
+    label=None,
+) -> None:
+    """Push the candidates q0..q1-1 through the K + 1 smallest keys of the agents ii < m.
+
+    px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
+    the candidates' positions (m), candidate q being agent label[q] (or q). The
+    key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest L
+    bits replaced by j; i itself gets NO_KEY. For each candidate the loop over
+    ii is branch-free and vectorises: the key enters every agent's sorted keys
+    (K + 1, >= m) int32 by a chain of K + 1 compare-exchanges, each one min and
+    one max.
+    """
+    high = np.int32(~((1 << L) - 1))
+    for q in range(q0, q1):
+        xj = cx[q]
+        yj = cy[q]
+        zj = cz[q]
+        j = q if label is None else label[q]
+        fj = float(j)
+        jj = np.int32(j)
+        for ii in range(m):
+            d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
+            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
+            key = np.int32((_key_bits(d) & high) | jj)
+            key = NO_KEY if pi[ii] == fj else key
+            for k in range(K + 1):
+                t = keys[k, ii]
+                keys[k, ii] = min(key, t)
+                key = max(key, t)
+
+
+@njit(inline="always")
+def key_decode(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    xi: float,
+    yi: float,
+    zi: float,
+    keys: np.ndarray,
+    ii: int,
+    K: int,
+    L: int,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    col: int,
+) -> bool:
+    """Agent ii's K nearest from its keys into column col of topd, topj; False if they cannot vouch.
+
+    x, y, z (N,): the flock's positions (m); (xi, yi, zi): the agent's. The keys
+    order as (distance, index) except between distances that share their top
+    31 - L bits and still differ (relative difference below about 2^(L - 23)).
+    Where such a pair could change the set or the order of the K nearest (two
+    consecutive keys of the K + 1 with equal top bits: different distances, or
+    the K-th and the (K + 1)-th) it returns False and the caller selects the
+    agent again exactly. topd is recomputed by `sq_dist` (as in the pass),
+    inf and index -1 where there are fewer than K candidates.
+    """
+    low = (1 << L) - 1
+    prev = -1.0
+    for k in range(K):
+        key = keys[k, ii]
+        if key == NO_KEY:
+            topd[k, col] = np.inf
+            topj[k, col] = -1.0
+            continue
+        j = key & low
+        d = sq_dist(xi, yi, zi, x[j], y[j], z[j])  # as in the pass
+        if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
+            return False  # distances that differ but share their top bits
+        topd[k, col] = d
+        topj[k, col] = float(j)
+        prev = d
+    nxt = keys[K, ii]
+    return nxt == NO_KEY or (nxt >> L) != (keys[K - 1, ii] >> L)  # else the K-th and the next tie
+
+
+@njit(inline="always")
+def select_keys(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    K: int,
+    keys: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+) -> int:
+    """The K nearest others of the agents gathered in P, by int32 keys; returns the agents redone.
+
+    P (>= 4, N): rows x, y, z (m) and the index (as a float) of the m agents to
+    serve; x, y, z (N,): the flock's positions (m). topd[k, ii], topj[k, ii] =
+    the k-th smallest |X_j - X_i|^2 (m^2) over j != i for i = P[3, ii],
+    ascending, and its index j (as a float), ordered by (distance, index) as a
+    stable sort would; inf and -1 where there are fewer than K others (the
+    results of the (distance, index) chains, `_kernels._select_unrolled` and
+    `insert_chain`, bit for bit).
+
+    One `key_chain` over all j, so that each compare-exchange of the chain is
+    one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
+    int32 scratch. Where `key_decode` cannot vouch for an agent, that agent
+    alone is selected again, exactly, by `_insert` over all j. So the
+    neighbours, their order and topd are always those of `_select_unrolled`.
+    """
+    px = P[0]
+    py = P[1]
+    pz = P[2]
+    pi = P[3]
+    N = x.shape[0]
+    L = key_shift(N)
+    for k in range(K + 1):
+        for ii in range(m):
+            keys[k, ii] = NO_KEY
+    key_chain(px, py, pz, pi, m, x, y, z, 0, N, K, keys, L)
+    redone = 0
+    for ii in range(m):
+        if key_decode(x, y, z, px[ii], py[ii], pz[ii], keys, ii, K, L, topd, topj, ii):
+            continue
+        redone += 1
+        i = int(pi[ii])
+        for k in range(K):
+            topd[k, ii] = np.inf
+            topj[k, ii] = -1.0
+        for j in range(N):
+            if j != i:
+                d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
+                _insert(d, float(j), K, topd, topj, ii)
+    return redone
 
 
 @njit(inline="always")

@@ -11,13 +11,15 @@ The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) an
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per two agents.
         Topological: T_i of all agents by one branch-free pass over j
-        (`_select_keys` for n_c = 6, checked, else `_select_unrolled`;
-        `_select_generic` for other n_c).
+        (`_grid.select_keys`, int32 keys, for n_c = 6; `_select_generic` for
+        other n_c).
     N >= GRID_MIN_N: a grid of cells (`flock_env._grid`). Metric: cells of side
         max(R, R0); the agents of the 27 cells around an agent's cell copied into
         one contiguous run (kept for the next agent of the same cell) and searched
         by one vectorised pass for two agents of the cell at a time.
-        Topological: `_grid.knn_one`, exact k-NN.
+        Topological: blocks of agents of one row of cells by int32 keys over
+        the cells around them (`_select_grid_keys`, n_c = 6), else (and for
+        the agents those cells cannot vouch for) `_grid.knn_one`, exact k-NN.
 The metric update runs in blocks: the neighbour sums of the block's agents
 first, then their updates in one tight loop (`_metric_updates`).
 Both give the same neighbours (ties by the lower index); sums may be added in
@@ -777,7 +779,7 @@ def _gather(
 
 #: n_c with a selection compiled for it (its compare-exchange chain unrolled and
 #: held in registers); other n_c take the generic selection (about 1.6x slower).
-UNROLLED_NC = 6
+UNROLLED_NC = _grid.KEY_RANKS
 
 
 @njit(inline="always")
@@ -834,176 +836,6 @@ def _select_unrolled(
                 c = tj if less else c
 
 
-@intrinsic
-def _key_bits(typingctx, x):  # type: ignore[no-untyped-def]
-    """A float64 rounded to float32 (to nearest), its bits read as an int32.
-
-    Rounding is monotone (a <= b gives f32(a) <= f32(b)), and non-negative
-    floats order as their bits, so the bits of f32(r^2) order as the squared
-    distances do except where two of them round together. 32-bit keys put 8
-    agents in an AVX2 register (16 with AVX-512) and their min and max are
-    single instructions on every x86-64 with AVX2, where the int64 ones are not.
-    """
-    if not isinstance(x, types.Float):
-        return None
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(builder.fptrunc(args[0], ir.FloatType()), ir.IntType(32))
-
-    return types.int32(types.float64), codegen
-
-
-#: Largest int32: the key of "no agent" (self, and empty ranks) in `_select_keys`.
-_NO_KEY = np.int32(np.iinfo(np.int32).max)
-
-
-@njit(inline="always")
-def _key_shift(N: int) -> int:
-    """L: the low bits of a key that hold the index j, the least with N <= 2^L."""
-    L = 1
-    while (1 << L) < N:
-        L += 1
-    return L
-
-
-@njit(inline="always")
-def _key_chain(
-    px: np.ndarray,
-    py: np.ndarray,
-    pz: np.ndarray,
-    pi: np.ndarray,
-    m: int,
-    cx: np.ndarray,
-    cy: np.ndarray,
-    cz: np.ndarray,
-    q0: int,
-    q1: int,
-    K: int,
-    keys: np.ndarray,
-    L: int,
-    label=None,
-) -> None:
-    """Push the candidates q0..q1-1 through the K + 1 smallest keys of the agents ii < m.
-
-    px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
-    the candidates' positions (m), candidate q being agent label[q] (or q). The
-    key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest L
-    bits replaced by j; i itself gets _NO_KEY. For each candidate the loop over
-    ii is branch-free and vectorises: the key enters every agent's sorted keys
-    (K + 1, >= m) int32 by a chain of K + 1 compare-exchanges, each one min and
-    one max.
-    """
-    high = np.int32(~((1 << L) - 1))
-    for q in range(q0, q1):
-        xj = cx[q]
-        yj = cy[q]
-        zj = cz[q]
-        j = q if label is None else label[q]
-        fj = float(j)
-        jj = np.int32(j)
-        for ii in range(m):
-            d = _grid.sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
-            key = np.int32((_key_bits(d) & high) | jj)
-            key = _NO_KEY if pi[ii] == fj else key
-            for k in range(K + 1):
-                t = keys[k, ii]
-                keys[k, ii] = min(key, t)
-                key = max(key, t)
-
-
-@njit(inline="always")
-def _key_decode(
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    xi: float,
-    yi: float,
-    zi: float,
-    keys: np.ndarray,
-    ii: int,
-    K: int,
-    L: int,
-    topd: np.ndarray,
-    topj: np.ndarray,
-    col: int,
-) -> bool:
-    """Agent ii's K nearest from its keys into column col of topd, topj; False if they cannot vouch.
-
-    x, y, z (N,): the flock's positions (m); (xi, yi, zi): the agent's. The keys
-    order as (distance, index) except between distances that share their top
-    31 - L bits and still differ (relative difference below about 2^(L - 23)).
-    Where such a pair could change the set or the order of the K nearest (two
-    consecutive keys of the K + 1 with equal top bits: different distances, or
-    the K-th and the (K + 1)-th) it returns False and the caller selects the
-    agent again exactly. topd is recomputed by `_grid.sq_dist` (as in the pass),
-    inf and index -1 where there are fewer than K candidates.
-    """
-    low = (1 << L) - 1
-    prev = -1.0
-    for k in range(K):
-        key = keys[k, ii]
-        if key == _NO_KEY:
-            topd[k, col] = np.inf
-            topj[k, col] = -1.0
-            continue
-        j = key & low
-        d = _grid.sq_dist(xi, yi, zi, x[j], y[j], z[j])  # as in the pass
-        if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
-            return False  # distances that differ but share their top bits
-        topd[k, col] = d
-        topj[k, col] = float(j)
-        prev = d
-    nxt = keys[K, ii]
-    return nxt == _NO_KEY or (nxt >> L) != (keys[K - 1, ii] >> L)  # else the K-th and the next tie
-
-
-@njit(inline="always")
-def _select_keys(
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    P: np.ndarray,
-    m: int,
-    K: int,
-    keys: np.ndarray,
-    topd: np.ndarray,
-    topj: np.ndarray,
-) -> int:
-    """`_select_unrolled` by one int32 key per pair; returns the number of agents redone.
-
-    One `_key_chain` over all j, so that each compare-exchange of the chain is
-    one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
-    int32 scratch. Where `_key_decode` cannot vouch for an agent, that agent
-    alone is selected again, exactly, by `_grid._insert` over all j. So the
-    neighbours, their order and topd are always those of `_select_unrolled`.
-    """
-    px = P[0]
-    py = P[1]
-    pz = P[2]
-    pi = P[3]
-    N = x.shape[0]
-    L = _key_shift(N)
-    for k in range(K + 1):
-        for ii in range(m):
-            keys[k, ii] = _NO_KEY
-    _key_chain(px, py, pz, pi, m, x, y, z, 0, N, K, keys, L)
-    redone = 0
-    for ii in range(m):
-        if _key_decode(x, y, z, px[ii], py[ii], pz[ii], keys, ii, K, L, topd, topj, ii):
-            continue
-        redone += 1
-        i = int(pi[ii])
-        for k in range(K):
-            topd[k, ii] = np.inf
-            topj[k, ii] = -1.0
-        for j in range(N):
-            if j != i:
-                d = _grid.sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
-                _grid._insert(d, float(j), K, topd, topj, ii)
-    return redone
-
-
 #: Agents per block of the grid's key selection (`_select_grid_keys`), at most.
 _LANES = 32
 #: Blocks are padded to at least this many agents (the compiled loop over a
@@ -1043,15 +875,15 @@ def _select_grid_keys(
     (padded with its first agent). Its candidates are the agents of the cells
     around it: its cells widened by one along x, in the 3 x 3 rows around its
     row, each a contiguous run of Q (positions sorted by cell) labelled by
-    order; they go through `_key_chain` at once for the block. An agent keeps
-    the result where `_key_decode` vouches for it and its K-th is strictly
+    order; they go through `_grid.key_chain` at once for the block. An agent keeps
+    the result where `_grid.key_decode` vouches for it and its K-th is strictly
     nearer than every unsearched cell (`_grid.free_span`); else it is selected
     again, exactly, by `_grid.knn_one`. So the neighbours, their order and topd
     are those of the all-pairs selection. Column a - lo of topd, topj (K, M) is
     agent ids[a]'s.
     """
     N = x.shape[0]
-    L = _key_shift(N)
+    L = _grid.key_shift(N)
     keys = P[4 : 5 + K].view(np.int32)
     h = geom[3]
     redone = 0
@@ -1076,7 +908,7 @@ def _select_grid_keys(
             P[2, ii] = z[k]
             P[3, ii] = float(k)
             for r in range(K + 1):
-                keys[r, ii] = _NO_KEY
+                keys[r, ii] = _grid.NO_KEY
         g0 = max(cx0 - 1, 0)
         g1 = min(cx1 + 1, nx - 1)
         y0 = max(cy - 1, 0)
@@ -1086,7 +918,7 @@ def _select_grid_keys(
         for gz in range(z0, z1 + 1):
             for gy in range(y0, y1 + 1):
                 base = nx * (gy + ny * gz)
-                _key_chain(
+                _grid.key_chain(
                     P[0], P[1], P[2], P[3], lanes, Q[0], Q[1], Q[2],
                     start[base + g0], start[base + g1 + 1], K, keys, L, order,
                 )  # fmt: skip
@@ -1096,7 +928,7 @@ def _select_grid_keys(
             xk = x[k]
             yk = y[k]
             zk = z[k]
-            if _key_decode(x, y, z, xk, yk, zk, keys, ii, K, L, topd, topj, col):
+            if _grid.key_decode(x, y, z, xk, yk, zk, keys, ii, K, L, topd, topj, col):
                 fx, ox = _grid.free_span(xk, g0, g1, nx, geom[0], h)
                 fy, oy = _grid.free_span(yk, y0, y1, ny, geom[1], h)
                 fz, oz = _grid.free_span(zk, z0, z1, nz, geom[2], h)
@@ -1315,7 +1147,7 @@ def _frame_topological(
         _gather(x, y, z, ids, lo, hi, P)
         if n_c == UNROLLED_NC:
             keys = P[4 : 5 + UNROLLED_NC].view(np.int32)
-            _select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj)
+            _grid.select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj)
         else:
             _select_generic(x, y, z, P, m, n_c, topd, topj, cur)
     nearest = opt[O_NEAREST] != 0

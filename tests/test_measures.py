@@ -301,7 +301,7 @@ def brute_neighbours(x: np.ndarray, n_max: int) -> tuple[np.ndarray, np.ndarray]
     return dist, idx
 
 
-@pytest.mark.parametrize("n_max", [1, 7, 39])
+@pytest.mark.parametrize("n_max", [1, 6, 7, 39])
 def test_nearest_neighbours_match_brute_force(n_max):
     rng = np.random.default_rng(11)
     x = rng.uniform(-1, 1, size=(3, 40, 3))

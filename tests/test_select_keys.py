@@ -1,6 +1,6 @@
 """flock_env._kernels: the topological selection by int32 keys equals the pair chain.
 
-`_select_keys` must give the neighbours, their order and their squared
+`_grid.select_keys` must give the neighbours, their order and their squared
 distances of `_select_unrolled` bit for bit. Where its keys cannot vouch for an
 agent (near-ties: distances that differ but share their keys' top bits) it
 selects that agent again exactly, and counts it. Both are called here
@@ -37,7 +37,7 @@ def _both(
     keys = np.zeros((K + 1, N), dtype=np.int32)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     d2, j2 = np.full((K, N), 7.0), np.full((K, N), 7.0)
-    redone = _kernels._select_keys(x, y, z, P, m, K, keys, d1, j1)
+    redone = _grid.select_keys(x, y, z, P, m, K, keys, d1, j1)
     _kernels._select_unrolled(x, y, z, P, m, K, d2, j2)
     return redone, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
 
