@@ -845,6 +845,10 @@ _MIN_LANES = 24
 #: At most this many cells along x in one block (the block searches its x-run of
 #: cells widened by one, times the 3 x 3 rows around it).
 _BLOCK_CELLS = 8
+#: Blocks of fewer agents search by `_grid.knn_one` instead (a padded block costs
+#: about what 2-3 agents by `knn_one` do): agents that do not go in cell order
+#: (the asynchronous and sequential schemes) rarely share a row with the next.
+_MIN_BLOCK = 4
 #: Agents per cell of the grid of the key selection, per 6 neighbours, over the
 #: bounding box (`_grid.knn_cell_side`): large enough that the 6 nearest are
 #: nearly always within the searched cells.
@@ -871,8 +875,10 @@ def _select_grid_keys(
     """T_i of the agents ids[lo..hi-1] with the grid, by int32 keys; returns the agents redone.
 
     Consecutive agents in one x-row of cells (at most _BLOCK_CELLS cells, _LANES
-    agents: the agents go in cell order) form a block, gathered into P[0:4, :8]
-    (padded with its first agent). Its candidates are the agents of the cells
+    agents: in a frame of every agent they go in cell order) form a block,
+    gathered into P[0:4, :lanes] (lanes >= _MIN_LANES, padded with its first
+    agent); a block of fewer than _MIN_BLOCK agents goes to `_grid.knn_one`
+    agent by agent. Its candidates are the agents of the cells
     around it: its cells widened by one along x, in the 3 x 3 rows around its
     row, each a contiguous run of Q (positions sorted by cell) labelled by
     order; they go through `_grid.key_chain` at once for the block. An agent keeps
@@ -900,6 +906,15 @@ def _select_grid_keys(
                 break
             cx1 = max(cx1, c[0])
             n += 1
+        if n < _MIN_BLOCK:
+            for ii in range(n):
+                k = ids[a + ii]
+                _grid.knn_one(
+                    k, x[k], y[k], z[k], Q[0], Q[1], Q[2], geom, start, order, K, topd, topj,
+                    a + ii - lo,
+                )  # fmt: skip
+            a += n
+            continue
         lanes = max(_MIN_LANES, (n + 7) // 8 * 8)
         for ii in range(lanes):
             k = ids[a + min(ii, n - 1)]

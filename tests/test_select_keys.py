@@ -167,14 +167,21 @@ def _grid_flock(seed: int) -> FloatArray:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_grid_keys_equal_the_chain(seed: int) -> None:
-    """Served in cell order (a frame of every agent) and in a random order."""
+    """Served in cell order (a frame of every agent), in cell order with gaps, and
+    in a random order."""
     X = _grid_flock(seed)
     order = _grid_of(X)[5].astype(np.int64)
-    for serve in (order, np.random.default_rng(seed).permutation(len(X))[:300]):
+    rng = np.random.default_rng(seed)
+    some = order[np.sort(rng.permutation(len(X))[:500])]  # in cell order, with gaps
+    for serve in (order, some):
         redone, d1, j1, d2, j2 = _grid_both(X, serve)
         assert 0 < redone < len(serve) // 4  # the outliers are redone, most agents are not
         np.testing.assert_array_equal(d1, d2)
         np.testing.assert_array_equal(j1, j2)
+    # A random order: blocks of one or two agents, searched by knn_one.
+    _, d1, j1, d2, j2 = _grid_both(X, rng.permutation(len(X))[:300])
+    np.testing.assert_array_equal(d1, d2)
+    np.testing.assert_array_equal(j1, j2)
 
 
 def test_grid_keys_with_exact_ties_and_near_ties() -> None:
@@ -185,8 +192,9 @@ def test_grid_keys_with_exact_ties_and_near_ties() -> None:
     X[5] = X[17]
     X[100] = X[99] + np.array([np.nextafter(0.35, 1.0), 0.0, 0.0])
     X[101] = X[99] + np.array([0.35, 0.0, 0.0])
-    redone, d1, j1, d2, j2 = _grid_both(X, np.arange(len(X)))
+    redone, d1, j1, d2, j2 = _grid_both(X, _grid_of(X)[5].astype(np.int64))  # cell order
     assert redone > 0
-    assert j2[0, 99] == 101 and j2[1, 99] == 100
+    col = int(np.flatnonzero(_grid_of(X)[5] == 99)[0])  # agent 99's column
+    assert j2[0, col] == 101 and j2[1, col] == 100
     np.testing.assert_array_equal(d1, d2)
     np.testing.assert_array_equal(j1, j2)
