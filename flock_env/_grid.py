@@ -23,7 +23,8 @@ Entry points for other modules:
     knn(X, k)                           Python: B flocks, returns (dist, idx)
     select_keys, key_chain, key_decode  compiled: the k-NN selection by int32 keys
                                         of the topological kernel (all pairs, and
-                                        its grid blocks)
+                                        its grid blocks) and of the measurements
+                                        (all pairs, up to 6 ranks)
     insert_chain, sq_dist               compiled: the (distance, index) chain, and
                                         the one squared distance of every k-NN
 """
@@ -373,8 +374,8 @@ def _key_bits(typingctx, x):  # type: ignore[no-untyped-def]
     return types.int32(types.float64), codegen
 
 
-#: Ranks of the compiled key selection of the topological kernel (its chain
-#: unrolled into registers): the n_c = 6 of the paper.
+#: Ranks of the compiled key selection (its chain unrolled into registers): the
+#: n_c = 6 of the paper; the measurements' all-pairs k-NN uses it up to 6 ranks.
 KEY_RANKS = 6
 #: Largest int32: the key of "no agent" (self, and empty ranks) in `select_keys`.
 NO_KEY = np.int32(np.iinfo(np.int32).max)

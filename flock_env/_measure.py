@@ -309,7 +309,9 @@ def _neighbours(
     vectorises: j enters every agent's sorted list (topd, topj (k, N)) by a
     chain of k compare-exchanges in the order (distance, index), so that among
     equal distances the lower index comes first, as with a stable sort (the
-    selection of `flock_env._kernels`' topological frame, here for any k).
+    selection of `flock_env._kernels`' topological frame, here for any k). For
+    1 <= k <= `_grid.KEY_RANKS` without a count or a member restriction, the
+    key selection `_grid.select_keys` (the same results bit for bit).
     """
     N = x.shape[0]
     # Coordinates as three contiguous rows, so that the loops over i are SIMD code.
@@ -320,6 +322,24 @@ def _neighbours(
         xs[j] = x[j, 0]
         ys[j] = x[j, 1]
         zs[j] = x[j, 2]
+    if not only_members and R <= 0.0 and 1 <= k <= _grid.KEY_RANKS:
+        # Up to 6 ranks (the envs' default): the int32 key selection of the
+        # topological kernel, 8 agents per AVX2 instruction, the same results.
+        P = np.empty((4, N))
+        P[0] = xs
+        P[1] = ys
+        P[2] = zs
+        for i in range(N):
+            P[3, i] = float(i)
+        keys = np.empty((_grid.KEY_RANKS + 1, N), dtype=np.int32)
+        topd = np.empty((_grid.KEY_RANKS, N))
+        topj = np.empty((_grid.KEY_RANKS, N))
+        _grid.select_keys(xs, ys, zs, P, N, _grid.KEY_RANKS, keys, topd, topj)
+        for i in range(N):
+            for q in range(k):
+                nb_d2[i, q] = topd[q, i]
+                nb_i[i, q] = int(topj[q, i])
+        return
     kk = max(k, 1)
     topd = np.full((kk, N), np.inf)
     topj = np.full((kk, N), -1.0)
