@@ -286,6 +286,47 @@ def _gamma_of_m(
     return min(w * w, 1.0)  # eq:defgamma
 
 
+@njit(inline="always")
+def _chain(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    zs: np.ndarray,
+    k: int,
+    member: np.ndarray,
+    only_members: bool,
+    R: float,
+    count_R: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(topd, topj) (max(k, 1), N) of `_neighbours` by the (distance, index) chain, any k.
+
+    xs, ys, zs (N,): positions in m; member, only_members, R, count_R as there.
+    """
+    N = xs.shape[0]
+    kk = max(k, 1)
+    topd = np.full((kk, N), np.inf)
+    topj = np.full((kk, N), -1.0)
+    dcur = np.empty(N)
+    ccur = np.empty(N)
+    if R > 0.0:
+        for i in range(N):
+            count_R[i] = -1  # i itself (distance 0 < R) is counted below
+    for j in range(N):
+        if only_members and not member[j]:
+            continue
+        xj = xs[j]
+        yj = ys[j]
+        zj = zs[j]
+        fj = float(j)
+        for i in range(N):
+            d = _grid.sq_dist(xs[i], ys[i], zs[i], xj, yj, zj)
+            if R > 0.0:
+                count_R[i] += math.sqrt(d) < R
+            dcur[i] = np.inf if i == j else d
+            ccur[i] = fj
+        _grid.insert_chain(topd, topj, dcur, ccur, N, k)
+    return topd, topj
+
+
 @njit(cache=True)
 def _neighbours(
     x: np.ndarray,
@@ -314,10 +355,12 @@ def _neighbours(
     key selection `_grid.select_keys` (the same results bit for bit).
     """
     N = x.shape[0]
-    # Coordinates as three contiguous rows, so that the loops over i are SIMD code.
-    xs = np.empty(N)
-    ys = np.empty(N)
-    zs = np.empty(N)
+    # Coordinates as three contiguous rows, so that the loops over i are SIMD code;
+    # with the agents' indices (as floats) in row 3, the layout of `_grid.select_keys`.
+    P = np.empty((4, N))
+    xs = P[0]
+    ys = P[1]
+    zs = P[2]
     for j in range(N):
         xs[j] = x[j, 0]
         ys[j] = x[j, 1]
@@ -325,43 +368,14 @@ def _neighbours(
     if not only_members and R <= 0.0 and 1 <= k <= _grid.KEY_RANKS:
         # Up to 6 ranks (the envs' default): the int32 key selection of the
         # topological kernel, 8 agents per AVX2 instruction, the same results.
-        P = np.empty((4, N))
-        P[0] = xs
-        P[1] = ys
-        P[2] = zs
         for i in range(N):
             P[3, i] = float(i)
         keys = np.empty((_grid.KEY_RANKS + 1, N), dtype=np.int32)
         topd = np.empty((_grid.KEY_RANKS, N))
         topj = np.empty((_grid.KEY_RANKS, N))
         _grid.select_keys(xs, ys, zs, P, N, _grid.KEY_RANKS, keys, topd, topj)
-        for i in range(N):
-            for q in range(k):
-                nb_d2[i, q] = topd[q, i]
-                nb_i[i, q] = int(topj[q, i])
-        return
-    kk = max(k, 1)
-    topd = np.full((kk, N), np.inf)
-    topj = np.full((kk, N), -1.0)
-    dcur = np.empty(N)
-    ccur = np.empty(N)
-    if R > 0.0:
-        for i in range(N):
-            count_R[i] = -1  # i itself (distance 0 < R) is counted below
-    for j in range(N):
-        if only_members and not member[j]:
-            continue
-        xj = xs[j]
-        yj = ys[j]
-        zj = zs[j]
-        fj = float(j)
-        for i in range(N):
-            d = _grid.sq_dist(xs[i], ys[i], zs[i], xj, yj, zj)
-            if R > 0.0:
-                count_R[i] += math.sqrt(d) < R
-            dcur[i] = np.inf if i == j else d
-            ccur[i] = fj
-        _grid.insert_chain(topd, topj, dcur, ccur, N, k)
+    else:
+        topd, topj = _chain(xs, ys, zs, k, member, only_members, R, count_R)
     for i in range(N):
         for q in range(k):
             nb_d2[i, q] = topd[q, i]
