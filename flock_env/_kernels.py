@@ -9,14 +9,14 @@ contiguous memory and compile to SIMD code.
 The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) and
 `_topological_agent` (topological) update one agent from its neighbours. How
 the neighbours are found depends on N only, never on the driver:
-    N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per two agents.
+    N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per agent.
         Topological: T_i of all agents by one branch-free pass over j
         (`_grid.select_keys`, int32 keys, for n_c = 6; `_select_generic` for
         other n_c).
     N >= GRID_MIN_N: a grid of cells (`flock_env._grid`). Metric: cells of side
         max(R, R0); the agents of the 27 cells around an agent's cell copied into
         one contiguous run (kept for the next agent of the same cell) and searched
-        by one vectorised pass for two agents of the cell at a time.
+        by one vectorised pass per agent, two agents of the cell at a time.
         Topological: blocks of agents of one row of cells by int32 keys over
         the cells around them (`_select_grid_keys`, n_c = 6), else (and for
         the agents those cells cannot vouch for) `_grid.knn_one`, exact k-NN.
@@ -226,6 +226,66 @@ def _min_pair2(S: np.ndarray, src: int, b: int) -> float:
 
 
 @njit(inline="always", fastmath=_FAST)
+def _metric_sums_one(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    vz: np.ndarray,
+    sp: np.ndarray,
+    j0: int,
+    j1: int,
+    pa: tuple[float, float, float],
+    R2: float,
+    ra: np.ndarray,
+    ia: int,
+) -> tuple[tuple[float, float, float, float, float, float, float, float], int]:
+    """Sums over the j in j0..j1-1 with r < R (N_i, i included) of one agent a.
+
+    x .. sp: (n,) positions (m), velocities (m per frame) and speeds of the agents
+    searched; pa: the position (m) of agent a, at place ia of the run. Writes
+    ra[j] = r_aj^2 (m^2). Returns (count, sum dx, sum dy, sum dz, sum vx, sum vy,
+    sum vz, sum |V_j|) and the bits (`_bits_of`) of the smallest r^2 over the j
+    other than a itself (+inf's bits if none). One vectorised pass: the selection
+    is a 0/1 weight rather than a branch, and the minimum is taken in the same
+    pass (a separate pass over the row cost about 4-8 % of a frame). One agent
+    per pass: its 8 running sums and its minimum stay in the 16 AVX2 registers,
+    where two agents per pass (sharing the loads of j) spilled 18 vectors to
+    the stack and loaded them back every iteration: the metric kernel ran
+    1.32-1.43x faster at N = 100 after the change on Zen 3 (docs/MODEL.md).
+    """
+    xa, ya, za = pa
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    a4 = 0.0
+    a5 = 0.0
+    a6 = 0.0
+    a7 = 0.0
+    ma = _INF_BITS
+    for j in range(j0, j1):
+        dx = x[j] - xa
+        dy = y[j] - ya
+        dz = z[j] - za
+        d2 = dx * dx + dy * dy + dz * dz
+        ra[j] = d2
+        m = _bits_of(d2) if j != ia else _INF_BITS
+        ma = m if m < ma else ma
+        w = 1.0 if d2 < R2 else 0.0
+        a0 += w
+        a1 += w * dx
+        a2 += w * dy
+        a3 += w * dz
+        a4 += w * vx[j]
+        a5 += w * vy[j]
+        a6 += w * vz[j]
+        a7 += w * sp[j]
+    return (a0, a1, a2, a3, a4, a5, a6, a7), ma
+
+
+@njit(inline="always", fastmath=_FAST)
 def _metric_sums_run(
     x: np.ndarray,
     y: np.ndarray,
@@ -249,80 +309,16 @@ def _metric_sums_run(
     int,
     int,
 ]:
-    """Sums over the j in j0..j1-1 with r < R (N_i, i included) of two agents at once.
+    """`_metric_sums_one` of two agents a and b (rows ra, rb), or of a alone if ib == ia.
 
-    x .. sp: (n,) positions (m), velocities (m per frame) and speeds of the agents
-    searched; pa, pb: the positions (m) of the two agents a and b served (the
-    same twice for one agent), at places ia, ib of the run. Writes ra[j], rb[j] =
-    r_aj^2, r_bj^2 (m^2). Returns for a and for b (count, sum dx, sum dy, sum dz,
-    sum vx, sum vy, sum vz, sum |V_j|), then for a and for b the bits
-    (`_bits_of`) of the smallest r^2 over the j other than itself (+inf's bits if
-    none). One vectorised pass: the selection is a 0/1 weight rather than a
-    branch, and the two agents share the loads of j (register blocking, about
-    1.2x faster than one agent per pass). The minimum is taken in the same pass
-    (a separate pass over the row cost about 4-8 % of a frame).
+    Returns their sums, then their minimum bits; with ib == ia, b's are a copy of
+    a's (rb is not written).
     """
-    xa, ya, za = pa
-    xb, yb, zb = pb
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    a3 = 0.0
-    a4 = 0.0
-    a5 = 0.0
-    a6 = 0.0
-    a7 = 0.0
-    b0 = 0.0
-    b1 = 0.0
-    b2 = 0.0
-    b3 = 0.0
-    b4 = 0.0
-    b5 = 0.0
-    b6 = 0.0
-    b7 = 0.0
-    ma = _INF_BITS
-    mb = _INF_BITS
-    for j in range(j0, j1):
-        xj = x[j]
-        yj = y[j]
-        zj = z[j]
-        uj = vx[j]
-        vj = vy[j]
-        wj = vz[j]
-        sj = sp[j]
-        dx = xj - xa
-        dy = yj - ya
-        dz = zj - za
-        d2 = dx * dx + dy * dy + dz * dz
-        ra[j] = d2
-        m = _bits_of(d2) if j != ia else _INF_BITS
-        ma = m if m < ma else ma
-        w = 1.0 if d2 < R2 else 0.0
-        a0 += w
-        a1 += w * dx
-        a2 += w * dy
-        a3 += w * dz
-        a4 += w * uj
-        a5 += w * vj
-        a6 += w * wj
-        a7 += w * sj
-        dx = xj - xb
-        dy = yj - yb
-        dz = zj - zb
-        d2 = dx * dx + dy * dy + dz * dz
-        rb[j] = d2
-        m = _bits_of(d2) if j != ib else _INF_BITS
-        mb = m if m < mb else mb
-        w = 1.0 if d2 < R2 else 0.0
-        b0 += w
-        b1 += w * dx
-        b2 += w * dy
-        b3 += w * dz
-        b4 += w * uj
-        b5 += w * vj
-        b6 += w * wj
-        b7 += w * sj
-    return (a0, a1, a2, a3, a4, a5, a6, a7), (b0, b1, b2, b3, b4, b5, b6, b7), ma, mb
+    sa, ma = _metric_sums_one(x, y, z, vx, vy, vz, sp, j0, j1, pa, R2, ra, ia)
+    if ib == ia:
+        return sa, sa, ma, ma
+    sb, mb = _metric_sums_one(x, y, z, vx, vy, vz, sp, j0, j1, pb, R2, rb, ib)
+    return sa, sb, ma, mb
 
 
 @njit(inline="always")
@@ -522,8 +518,8 @@ def _frame_metric_pairs(
 ) -> None:
     """Metric agents ids[lo..hi-1] of flock b, all pairs; nn[b, i] = squared nn distance.
 
-    Two agents per pass over j (`_metric_sums_run`): ids[a] and ids[a + 1] of the
-    block. Velocities and speeds are read from S[src] and sp, or with O_SEQ from
+    Two agents at a time (`_metric_sums_run`, one pass over j each): ids[a] and
+    ids[a + 1] of the block, whose nearest others are then found in one pass. Velocities and speeds are read from S[src] and sp, or with O_SEQ from
     S[1 - src] and sp as updated so far this frame (the sequential scheme, one
     agent per block). rows (2, N) and W (19, N) are scratch (`_keep`).
     """
