@@ -506,20 +506,68 @@ def select_keys(
 
     One `key_chain` over all j, so that each compare-exchange of the chain is
     one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
-    int32 scratch. Where `key_decode` cannot vouch for an agent, that agent
+    int32 scratch. K must be known when compiling (a constant such as
+    KEY_RANKS), so that the chain is unrolled into registers; `select_rows`
+    takes any K. Where `key_decode` cannot vouch for an agent, that agent
     alone is selected again, exactly, by `_insert` over all j. So the
     neighbours, their order and topd are always those of `_select_unrolled`.
+    """
+    L = key_shift(x.shape[0])
+    for k in range(K + 1):
+        for ii in range(m):
+            keys[k, ii] = NO_KEY
+    key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, L)
+    return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
+
+
+@njit(inline="always")
+def select_rows(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    K: int,
+    keys: np.ndarray,
+    kcur: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+) -> int:
+    """`select_keys` for any K: `key_rows`, one vectorised pass per rank.
+
+    kcur (>= m,) int32 scratch. The same results bit for bit; for the
+    measurements' gamma(n) up to n_max (25 in `reproduce`).
+    """
+    L = key_shift(x.shape[0])
+    for k in range(K + 1):
+        for ii in range(m):
+            keys[k, ii] = NO_KEY
+    key_rows(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, kcur, L)
+    return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
+
+
+@njit(inline="always")
+def _decode_all(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    K: int,
+    keys: np.ndarray,
+    topd: np.ndarray,
+    topj: np.ndarray,
+    L: int,
+) -> int:
+    """`key_decode` of the m agents of P; an agent it cannot vouch for is redone by `_insert`.
+
+    Returns the number of agents redone.
     """
     px = P[0]
     py = P[1]
     pz = P[2]
     pi = P[3]
     N = x.shape[0]
-    L = key_shift(N)
-    for k in range(K + 1):
-        for ii in range(m):
-            keys[k, ii] = NO_KEY
-    key_chain(px, py, pz, pi, m, x, y, z, 0, N, K, keys, L)
     redone = 0
     for ii in range(m):
         if key_decode(x, y, z, px[ii], py[ii], pz[ii], keys, ii, K, L, topd, topj, ii):
@@ -534,6 +582,52 @@ def select_keys(
                 d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
                 _insert(d, float(j), K, topd, topj, ii)
     return redone
+
+
+@njit(inline="always")
+def key_rows(
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
+    pi: np.ndarray,
+    m: int,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    cz: np.ndarray,
+    q0: int,
+    q1: int,
+    K: int,
+    keys: np.ndarray,
+    kcur: np.ndarray,
+    L: int,
+) -> None:
+    """`key_chain` for any K: the same keys in the same K + 1 sorted rows, another loop order.
+
+    kcur (>= m,) int32 scratch. For a K known only at run time, `key_chain`'s
+    inner loop over the ranks is a serial chain of dependent min and max per
+    agent; here each rank is one vectorised pass over the agents instead (the
+    order of `insert_chain`): for each candidate, its keys of all agents into
+    kcur, then per rank k one min and one max of keys[k] and kcur, 8 agents per
+    AVX2 instruction.
+    """
+    high = np.int32(~((1 << L) - 1))
+    for q in range(q0, q1):
+        xj = cx[q]
+        yj = cy[q]
+        zj = cz[q]
+        fj = float(q)
+        jj = np.int32(q)
+        for ii in range(m):
+            d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
+            key = np.int32((_key_bits(d) & high) | jj)
+            kcur[ii] = NO_KEY if pi[ii] == fj else key
+        for k in range(K + 1):
+            kk = keys[k]
+            for ii in range(m):
+                t = kk[ii]
+                c = kcur[ii]
+                kk[ii] = min(c, t)
+                kcur[ii] = max(c, t)
 
 
 @njit(inline="always")

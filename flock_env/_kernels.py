@@ -519,7 +519,8 @@ def _frame_metric_pairs(
     """Metric agents ids[lo..hi-1] of flock b, all pairs; nn[b, i] = squared nn distance.
 
     Two agents at a time (`_metric_sums_run`, one pass over j each): ids[a] and
-    ids[a + 1] of the block, whose nearest others are then found in one pass. Velocities and speeds are read from S[src] and sp, or with O_SEQ from
+    ids[a + 1] of the block, whose nearest others are then found in one pass.
+    Velocities and speeds are read from S[src] and sp, or with O_SEQ from
     S[1 - src] and sp as updated so far this frame (the sequential scheme, one
     agent per block). rows (2, N) and W (19, N) are scratch (`_keep`).
     """

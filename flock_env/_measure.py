@@ -350,36 +350,60 @@ def _neighbours(
     vectorises: j enters every agent's sorted list (topd, topj (k, N)) by a
     chain of k compare-exchanges in the order (distance, index), so that among
     equal distances the lower index comes first, as with a stable sort (the
-    selection of `flock_env._kernels`' topological frame, here for any k). For
-    1 <= k <= `_grid.KEY_RANKS` without a count or a member restriction, the
-    key selection `_grid.select_keys` (the same results bit for bit).
+    selection of `flock_env._kernels`' topological frame, here for any k).
+    Without a count, the int32 key selection instead (the same results bit for
+    bit): `_grid.select_keys` for 1 <= k <= `_grid.KEY_RANKS`, `_grid.select_rows`
+    above; with only_members on the members alone, gathered in ascending order
+    (so that ties still go to the lower index).
     """
     N = x.shape[0]
-    # Coordinates as three contiguous rows, so that the loops over i are SIMD code;
-    # with the agents' indices (as floats) in row 3, the layout of `_grid.select_keys`.
-    P = np.empty((4, N))
-    xs = P[0]
-    ys = P[1]
-    zs = P[2]
-    for j in range(N):
-        xs[j] = x[j, 0]
-        ys[j] = x[j, 1]
-        zs[j] = x[j, 2]
-    if not only_members and R <= 0.0 and 1 <= k <= _grid.KEY_RANKS:
-        # Up to 6 ranks (the envs' default): the int32 key selection of the
-        # topological kernel, 8 agents per AVX2 instruction, the same results.
-        for i in range(N):
-            P[3, i] = float(i)
-        keys = np.empty((_grid.KEY_RANKS + 1, N), dtype=np.int32)
-        topd = np.empty((_grid.KEY_RANKS, N))
-        topj = np.empty((_grid.KEY_RANKS, N))
-        _grid.select_keys(xs, ys, zs, P, N, _grid.KEY_RANKS, keys, topd, topj)
-    else:
+    if R > 0.0 or k < 1:
+        xs = np.empty(N)
+        ys = np.empty(N)
+        zs = np.empty(N)
+        for j in range(N):
+            xs[j] = x[j, 0]
+            ys[j] = x[j, 1]
+            zs[j] = x[j, 2]
         topd, topj = _chain(xs, ys, zs, k, member, only_members, R, count_R)
-    for i in range(N):
-        for q in range(k):
-            nb_d2[i, q] = topd[q, i]
-            nb_i[i, q] = int(topj[q, i])
+        for i in range(N):
+            for q in range(k):
+                nb_d2[i, q] = topd[q, i]
+                nb_i[i, q] = int(topj[q, i])
+        return
+    # The agents searched (all, or the members): their coordinates as three
+    # contiguous rows, so that the loops over them are SIMD code, and their
+    # places 0..M-1 (as floats) in row 3: the layout of `_grid.select_keys`.
+    agents = np.arange(N) if not only_members else np.flatnonzero(member)
+    M = agents.shape[0]
+    P = np.empty((4, M))
+    for q in range(M):
+        a = agents[q]
+        P[0, q] = x[a, 0]
+        P[1, q] = x[a, 1]
+        P[2, q] = x[a, 2]
+        P[3, q] = float(q)
+    K = _grid.KEY_RANKS if k <= _grid.KEY_RANKS else k
+    keys = np.empty((K + 1, M), dtype=np.int32)
+    topd = np.empty((K, M))
+    topj = np.empty((K, M))
+    if k <= _grid.KEY_RANKS:
+        # Up to 6 ranks (the envs' default): the chain unrolled into registers.
+        _grid.select_keys(P[0], P[1], P[2], P, M, _grid.KEY_RANKS, keys, topd, topj)
+    else:
+        kcur = np.empty(M, dtype=np.int32)
+        _grid.select_rows(P[0], P[1], P[2], P, M, K, keys, kcur, topd, topj)
+    if only_members:
+        for i in range(N):
+            for n in range(k):
+                nb_d2[i, n] = np.inf
+                nb_i[i, n] = -1
+    for q in range(M):
+        i = agents[q]
+        for n in range(k):
+            nb_d2[i, n] = topd[n, q]
+            jq = int(topj[n, q])
+            nb_i[i, n] = agents[jq] if jq >= 0 else -1
 
 
 GRID_FROM_N: int = 1000

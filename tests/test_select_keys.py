@@ -64,14 +64,14 @@ def test_keys_equal_the_chain_with_exact_ties() -> None:
     np.testing.assert_array_equal(j1, j2)
 
 
-def _near_tie(N: int, rank: int) -> FloatArray:
-    """Agent 0 at the origin; on the x axis its neighbours at ranks 0..K, where the
+def _near_tie(N: int, rank: int, k: int = K) -> FloatArray:
+    """Agent 0 at the origin; on the x axis its neighbours at ranks 0..k, where the
     ones at ranks `rank` and `rank` + 1 have squared distances that differ but whose
     keys share their top bits, the nearer of the two at the higher index."""
     L = int(np.ceil(np.log2(N)))
     X = np.zeros((N, 3))
     X[1:, 1] = 50.0 + np.arange(N - 1)  # the rest far away
-    r = 1.0 + 0.1 * np.arange(K + 1)
+    r = 1.0 + 0.1 * np.arange(k + 1)
     ra = r[rank]
     rb = ra
     bits = lambda v: int(np.float32(v * v).view(np.int32))  # noqa: E731  (`_key_bits`)
@@ -80,15 +80,15 @@ def _near_tie(N: int, rank: int) -> FloatArray:
         if rb * rb != ra * ra:
             break
     assert bits(rb) >> L == bits(ra) >> L
-    order = [k for k in range(K + 1) if k not in (rank, rank + 1)]
-    slots = {k: 1 + i for i, k in enumerate(order)}
+    order = [q for q in range(k + 1) if q not in (rank, rank + 1)]
+    slots = {q: 1 + i for i, q in enumerate(order)}
     slots[rank] = len(order) + 2  # the nearer one at the higher index
     slots[rank + 1] = len(order) + 1
     dist = dict(enumerate(r))
     dist[rank] = ra
     dist[rank + 1] = rb
-    for k, slot in slots.items():
-        X[slot] = (dist[k], 0.0, 0.0)
+    for q, slot in slots.items():
+        X[slot] = (dist[q], 0.0, 0.0)
     return X
 
 
