@@ -7,7 +7,8 @@ vx, vy, vz (structure of arrays), so that the inner loops over agents read
 contiguous memory and compile to SIMD code.
 
 The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) and
-`_topological_agent` (topological) update one agent from its neighbours. How
+`_topological_gather` + `_topological_velocity` (topological) update one agent
+from its neighbours. How
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per agent.
         Topological: T_i of all agents by one branch-free pass over j
@@ -67,6 +68,9 @@ from flock_env import _grid, _measure, _threads
 # fused; no assumption about NaN or inf is made, so the inf sentinels are safe.
 _FAST = {"reassoc", "contract"}
 
+#: Rows of the per-thread work space of the frames (`_frame`'s gat).
+GATHER_ROWS = 21
+
 #: Option codes, the layout of the int64 array `opt` passed to the drivers.
 #: O_R0_BITS: the bits of R0^2 (m^2) read as int64 (see `_bits_of`).
 #: O_SEQ: 1 for the sequential update scheme (velocities read as they are at each
@@ -119,15 +123,6 @@ def _heading(
     ux, uy, uz = _unit(bx, by, bz)
     inv = 1.0 / speed if speed > 0.0 else 0.0
     return _unit(ux + eta * (vx * inv), uy + eta * (vy * inv), uz + eta * (vz * inv))
-
-
-@njit(inline="always")
-def _write(S: np.ndarray, src: int, b: int, i: int, s: float, ex: float, ey: float, ez: float):
-    """V_i(l+1) = s e (m per frame) into S[1 - src]; `_move` moves the positions."""
-    dst = 1 - src
-    S[dst, 3, b, i] = s * ex
-    S[dst, 4, b, i] = s * ey
-    S[dst, 5, b, i] = s * ez
 
 
 @njit(cache=True)
@@ -993,7 +988,7 @@ def _select_generic(
 
 
 @njit(inline="always")
-def _topological_agent(
+def _topological_gather(
     S: np.ndarray,
     src: int,
     vs: int,
@@ -1008,19 +1003,24 @@ def _topological_agent(
     nearest_separation: bool,
     speed_rule: int,
     separation: int,
-    eta: float,
     topd: np.ndarray,
     topj: np.ndarray,
     ii: int,
     cbrt: np.ndarray,
+    W: np.ndarray,
+    w: int,
 ) -> None:
-    """Write agent i of flock b at the next frame into S[1 - src] (topological model).
+    """Column w of the scratch W (21, M): agent i of flock b's sums over T_i (topological model).
 
     topd[:n_c, ii], topj[:n_c, ii]: T_i, the squared distances (m^2, ascending) and
     indices of agent i's n_c nearest others (`_select_*`); cbrt[n - 1] = n^(1/3).
     speed_rule: SPEED_INSIDE_RN or SPEED_ALL_NC; separation: SEP_RAW, SEP_UNIT or
     SEP_INVERSE_DISTANCE (docs/MODEL.md, "Readings"). The neighbours' velocities
     are read from S[vs] (S[src], or S[1 - src] in the sequential scheme).
+    W rows 0-2: sum of X_j - X_i over T_i (m); 3-5: sum of V_j; 6-8: the
+    separation sum; 9-11: the centre of mass minus X_i (m); 12-14: V_i; 15:
+    |V_i|; 16-19: J1-J4; 20: the new speed (m per frame). `_topological_velocity`
+    turns a column into V_i(l+1).
     """
     xi = S[src, 0, b, i]
     yi = S[src, 1, b, i]
@@ -1060,49 +1060,90 @@ def _topological_agent(
                 sy += dy
                 sz += dz
             else:
-                w = _separation_weight(d2, separation)
-                sx += w * dx
-                sy += w * dy
-                sz += w * dz
+                wn = _separation_weight(d2, separation)
+                sx += wn * dx
+                sy += wn * dy
+                sz += wn * dz
             spd += sp[b, j]
             n_in += 1
     if nearest_separation and topd[0, ii] < R0 * R0:
         # Non-faithful option: the metric model's nearest-neighbour separation
         # added to the topological sum, with the same weight (docs/MODEL.md).
         j = int(topj[0, ii])
-        w = _separation_weight(topd[0, ii], separation)
-        sx += w * (S[src, 0, b, j] - xi)
-        sy += w * (S[src, 1, b, j] - yi)
-        sz += w * (S[src, 2, b, j] - zi)
+        wn = _separation_weight(topd[0, ii], separation)
+        sx += wn * (S[src, 0, b, j] - xi)
+        sy += wn * (S[src, 1, b, j] - yi)
+        sz += wn * (S[src, 2, b, j] - zi)
+    W[0, w] = cx
+    W[1, w] = cy
+    W[2, w] = cz
+    W[3, w] = ax
+    W[4, w] = ay
+    W[5, w] = az
+    W[6, w] = sx
+    W[7, w] = sy
+    W[8, w] = sz
+    W[9, w] = com[b, 0] - xi
+    W[10, w] = com[b, 1] - yi
+    W[11, w] = com[b, 2] - zi
+    W[12, w] = S[src, 3, b, i]
+    W[13, w] = S[src, 4, b, i]
+    W[14, w] = S[src, 5, b, i]
+    W[15, w] = sp[b, i]
+    for k in range(4):
+        W[16 + k, w] = J[b, i, k]
+    # Speed: mean |V_j(n)| over the neighbours inside R_n (or over all n_c with
+    # SPEED_ALL_NC); none: keep own speed.
+    if speed_rule == SPEED_ALL_NC:
+        W[20, w] = spd_all / n_c
+    else:
+        W[20, w] = spd / n_in if n_in > 0 else sp[b, i]
+
+
+@njit(inline="always")
+def _topological_velocity(
+    W: np.ndarray, w: int, n_c: float, eta: float
+) -> tuple[float, float, float]:
+    """V_i(l+1) (m per frame) of the agent in column w of W (`_topological_gather`)."""
     # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VTC_topo, with the mean: SPEC section 3)
-    utx, uty, utz = _unit(cx / n_c, cy / n_c, cz / n_c)
+    utx, uty, utz = _unit(W[0, w] / n_c, W[1, w] / n_c, W[2, w] / n_c)
     # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
-    uax, uay, uaz = _unit(ax, ay, az)
+    uax, uay, uaz = _unit(W[3, w], W[4, w], W[5, w])
     # v_MS = -unit(sum_n Theta(...) w_n (X_j(n) - X_i))  (eq:VS_topo_mod, w_n = 1 raw)
-    umx, umy, umz = _unit(sx, sy, sz)
+    umx, umy, umz = _unit(W[6, w], W[7, w], W[8, w])
     # v_GC = unit(mean_all X_j - X_i)  (eq:VGC_topo, with the mean)
-    ugx, ugy, ugz = _unit(com[b, 0] - xi, com[b, 1] - yi, com[b, 2] - zi)
-    j1 = J[b, i, 0]
-    j2 = J[b, i, 1]
-    j3 = J[b, i, 2]
-    j4 = J[b, i, 3]
+    ugx, ugy, ugz = _unit(W[9, w], W[10, w], W[11, w])
+    j1 = W[16, w]
+    j2 = W[17, w]
+    j3 = W[18, w]
+    j4 = W[19, w]
     ex, ey, ez = _heading(
         j1 * utx + j2 * uax - j3 * umx + j4 * ugx,
         j1 * uty + j2 * uay - j3 * umy + j4 * ugy,
         j1 * utz + j2 * uaz - j3 * umz + j4 * ugz,
-        S[src, 3, b, i],
-        S[src, 4, b, i],
-        S[src, 5, b, i],
-        sp[b, i],
+        W[12, w],
+        W[13, w],
+        W[14, w],
+        W[15, w],
         eta,
     )
-    # Speed: mean |V_j(n)| over the neighbours inside R_n (or over all n_c with
-    # SPEED_ALL_NC); none: keep own speed.
-    if speed_rule == SPEED_ALL_NC:
-        s = spd_all / n_c
-    else:
-        s = spd / n_in if n_in > 0 else sp[b, i]
-    _write(S, src, b, i, s, ex, ey, ez)
+    s = W[20, w]
+    return s * ex, s * ey, s * ez
+
+
+@njit(cache=True, error_model="numpy")
+def _topological_velocities(W: np.ndarray, n: int, n_c: float, eta: float) -> None:
+    """`_topological_velocity` of the columns 0..n-1 of W, written into W rows 0-2.
+
+    One SIMD loop over independent agents, like `_metric_velocities` (and for
+    the same reasons compiled once, in strict IEEE order, not inlined): the
+    square roots and divisions of 4 agents per instruction.
+    """
+    for w in range(n):
+        vx, vy, vz = _topological_velocity(W, w, n_c, eta)
+        W[0, w] = vx
+        W[1, w] = vy
+        W[2, w] = vz
 
 
 @njit(cache=True)
@@ -1134,7 +1175,7 @@ def _frame_topological(
 
     In strict IEEE order: its sums over the n_c neighbours are short, and
     reassociating them would let the optimiser change results from one calling
-    context to another. topd, topj (K, N), cur (2, N) and P (4, N) are scratch.
+    context to another. topd, topj (K, N), cur (2, N) and P (GATHER_ROWS, N) are scratch.
     With O_SEQ the neighbours' velocities and speeds are those updated so far
     this frame (S[1 - src] and sp), and every update is written into sp at once.
     """
@@ -1162,16 +1203,33 @@ def _frame_topological(
             _grid.select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj)
         else:
             _select_generic(x, y, z, P, m, n_c, topd, topj, cur)
+    # The updates: each agent's sums over T_i into a column of P (the selection
+    # is done with it), then their velocities by one SIMD loop. In the
+    # sequential scheme each agent is updated before the next one's sums.
     nearest = opt[O_NEAREST] != 0
+    eta = prm[P_ETA]
+    dst = 1 - src
     for ii in range(m):
         i = ids[lo + ii]
-        _topological_agent(
+        w = 0 if seq else ii
+        _topological_gather(
             S, src, vs, sp, com, J, r0, b, i, n_c, prm[P_R0], nearest, opt[O_SPEED],
-            opt[O_SEP], prm[P_ETA], topd, topj, ii, cbrt,
+            opt[O_SEP], topd, topj, ii, cbrt, P, w,
         )  # fmt: skip
         nn[b, i] = topd[0, ii]
         if seq:
+            _topological_velocities(P, 1, float(n_c), eta)
+            S[dst, 3, b, i] = P[0, 0]
+            S[dst, 4, b, i] = P[1, 0]
+            S[dst, 5, b, i] = P[2, 0]
             sp[b, i] = _speed_now(S, src, b, i)
+    if not seq:
+        _topological_velocities(P, m, float(n_c), eta)
+        for ii in range(m):
+            i = ids[lo + ii]
+            S[dst, 3, b, i] = P[0, ii]
+            S[dst, 4, b, i] = P[1, ii]
+            S[dst, 5, b, i] = P[2, ii]
 
 
 # ----------------------------------------------------------------------------------
@@ -1257,9 +1315,10 @@ def _frame(
     calls this one compiled function for every agent update, so that all drivers
     run the same machine code and agree bit for bit. The scratch arrays are passed
     whole with the thread's slot t (a slice taken inside a prange has another
-    array type, so it would compile another version); gat (slots, 19, N) is the
-    per-thread work space of the frames (topological gather rows 0-3; metric
-    sums 0-10 and the grid's contiguous run 11-18).
+    array type, so it would compile another version); gat (slots, GATHER_ROWS, N)
+    is the per-thread work space of the frames (topological: the gathered
+    agents and their keys, then the sums of `_topological_gather`, rows 0-20;
+    metric: sums 0-10 and the grid's contiguous run 11-18).
     """
     if opt[O_MODEL] == 0:
         if opt[O_GRID]:
@@ -1754,7 +1813,7 @@ def run(
         np.empty((slots, 2, k, N)), _cube_roots(k), np.empty((Bg, 7)),
         np.empty((Bg, _grid.max_cells(Ng) + 1), dtype=np.int64),
         np.empty((Bg, Ng), dtype=np.int64), np.empty((Bg, 7, Ng)),
-        np.empty((Bg, Ng), dtype=np.int64), ids, cnt, np.empty((slots, 19, N)),
+        np.empty((Bg, Ng), dtype=np.int64), ids, cnt, np.empty((slots, GATHER_ROWS, N)),
     )  # fmt: skip
     X_out = np.empty((B, N, 3))
     V_out = np.empty((B, N, 3))
