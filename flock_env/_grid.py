@@ -356,22 +356,27 @@ __all__ = ["GRID_MIN_N", "build", "knn", "knn_flock", "knn_one", "max_cells", "s
 
 
 @intrinsic
-def _key_bits(typingctx, x):  # type: ignore[no-untyped-def]
-    """A float64 rounded to float32 (to nearest), its bits read as an int32.
+def _key_of(typingctx, d, high, j):  # type: ignore[no-untyped-def]
+    """The key of a pair: (the bits of f32(d), read as an int32, & high) | j.
 
-    Rounding is monotone (a <= b gives f32(a) <= f32(b)), and non-negative
-    floats order as their bits, so the bits of f32(r^2) order as the squared
-    distances do except where two of them round together. 32-bit keys put 8
-    agents in an AVX2 register (16 with AVX-512) and their min and max are
-    single instructions on every x86-64 with AVX2, where the int64 ones are not.
+    d is a squared distance (m^2), rounded to float32 to nearest. Rounding is
+    monotone (a <= b gives f32(a) <= f32(b)), and non-negative floats order as
+    their bits, so the bits of f32(r^2) order as the squared distances do
+    except where two of them round together. 32-bit keys put 8 agents in an
+    AVX2 register (16 with AVX-512) and their min and max are single
+    instructions on every x86-64 with AVX2, where the int64 ones are not. The
+    and and the or stay in 32-bit lanes here: numba types int32 & int32 as
+    int64, so the same expression written in Python widens every key to 64
+    bits and packs it back (three more instructions per 4 keys on AVX2).
     """
-    if not isinstance(x, types.Float):
+    if not (isinstance(d, types.Float) and high == types.int32 and j == types.int32):
         return None
 
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(builder.fptrunc(args[0], ir.FloatType()), ir.IntType(32))
+        bits = builder.bitcast(builder.fptrunc(args[0], ir.FloatType()), ir.IntType(32))
+        return builder.or_(builder.and_(bits, args[1]), args[2])
 
-    return types.int32(types.float64), codegen
+    return types.int32(types.float64, types.int32, types.int32), codegen
 
 
 #: Ranks of the compiled key selection (its chain unrolled into registers): the
@@ -411,7 +416,7 @@ def key_chain(
 
     px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
     the candidates' positions (m), candidate q being agent label[q] (or q). The
-    key of (i, j) is the bits of f32(r_ij^2) (`_key_bits`) with the lowest L
+    key of (i, j) is the bits of f32(r_ij^2) (`_key_of`) with the lowest L
     bits replaced by j; i itself gets NO_KEY. For each candidate the loop over
     ii is branch-free and vectorises: the key enters every agent's sorted keys
     (K + 1, >= m) int32 by a chain of K + 1 compare-exchanges, each one min and
@@ -427,8 +432,7 @@ def key_chain(
         jj = np.int32(j)
         for ii in range(m):
             d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            # np.int32(...) keeps the chain in 32 bits (numba widens int32 | int32)
-            key = np.int32((_key_bits(d) & high) | jj)
+            key = _key_of(d, high, jj)  # 32-bit lanes (numba widens int32 | int32)
             key = NO_KEY if pi[ii] == fj else key
             for k in range(K + 1):
                 t = keys[k, ii]
@@ -619,7 +623,7 @@ def key_rows(
         jj = np.int32(q)
         for ii in range(m):
             d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            key = np.int32((_key_bits(d) & high) | jj)
+            key = _key_of(d, high, jj)
             kcur[ii] = NO_KEY if pi[ii] == fj else key
         for k in range(K + 1):
             kk = keys[k]

@@ -74,7 +74,7 @@ def _near_tie(N: int, rank: int, k: int = K) -> FloatArray:
     r = 1.0 + 0.1 * np.arange(k + 1)
     ra = r[rank]
     rb = ra
-    bits = lambda v: int(np.float32(v * v).view(np.int32))  # noqa: E731  (`_key_bits`)
+    bits = lambda v: int(np.float32(v * v).view(np.int32))  # noqa: E731  (`_grid._key_of`)
     while True:  # the next double whose square differs in the low L bits only
         rb = np.nextafter(rb, np.inf)
         if rb * rb != ra * ra:
