@@ -396,6 +396,39 @@ def key_shift(N: int) -> int:
 
 
 @njit(inline="always")
+def _pair_key(
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
+    pi: np.ndarray,
+    ii: int,
+    xj: float,
+    yj: float,
+    zj: float,
+    fj: float,
+    jj: np.int32,
+    high: np.int32,
+) -> np.int32:
+    """The key of agent ii and candidate j: `_key_of` their squared distance, NO_KEY if j is ii.
+
+    px, py, pz, pi as in `key_chain`; (xj, yj, zj): j's position (m), fj and jj
+    its index as a float and as an int32. The one key formula of `key_chain`
+    and `key_rows`.
+    """
+    d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
+    key = _key_of(d, high, jj)  # 32-bit lanes (numba widens int32 | int32)
+    return NO_KEY if pi[ii] == fj else key
+
+
+@njit(inline="always")
+def clear_keys(keys: np.ndarray, K: int, m: int) -> None:
+    """NO_KEY into the K + 1 sorted keys of the agents ii < m (keys (K + 1, >= m))."""
+    for k in range(K + 1):
+        for ii in range(m):
+            keys[k, ii] = NO_KEY
+
+
+@njit(inline="always")
 def key_chain(
     px: np.ndarray,
     py: np.ndarray,
@@ -431,9 +464,7 @@ def key_chain(
         fj = float(j)
         jj = np.int32(j)
         for ii in range(m):
-            d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            key = _key_of(d, high, jj)  # 32-bit lanes (numba widens int32 | int32)
-            key = NO_KEY if pi[ii] == fj else key
+            key = _pair_key(px, py, pz, pi, ii, xj, yj, zj, fj, jj, high)
             for k in range(K + 1):
                 t = keys[k, ii]
                 keys[k, ii] = min(key, t)
@@ -517,9 +548,7 @@ def select_keys(
     neighbours, their order and topd are always those of `_select_unrolled`.
     """
     L = key_shift(x.shape[0])
-    for k in range(K + 1):
-        for ii in range(m):
-            keys[k, ii] = NO_KEY
+    clear_keys(keys, K, m)
     key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, L)
     return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
 
@@ -543,9 +572,7 @@ def select_rows(
     measurements' gamma(n) up to n_max (25 in `reproduce`).
     """
     L = key_shift(x.shape[0])
-    for k in range(K + 1):
-        for ii in range(m):
-            keys[k, ii] = NO_KEY
+    clear_keys(keys, K, m)
     key_rows(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, kcur, L)
     return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
 
@@ -622,9 +649,7 @@ def key_rows(
         fj = float(q)
         jj = np.int32(q)
         for ii in range(m):
-            d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-            key = _key_of(d, high, jj)
-            kcur[ii] = NO_KEY if pi[ii] == fj else key
+            kcur[ii] = _pair_key(px, py, pz, pi, ii, xj, yj, zj, fj, jj, high)
         for k in range(K + 1):
             kk = keys[k]
             for ii in range(m):

@@ -914,8 +914,7 @@ def _select_grid_keys(
             P[1, ii] = y[k]
             P[2, ii] = z[k]
             P[3, ii] = float(k)
-            for r in range(K + 1):
-                keys[r, ii] = _grid.NO_KEY
+        _grid.clear_keys(keys, K, lanes)
         g0 = max(cx0 - 1, 0)
         g1 = min(cx1 + 1, nx - 1)
         y0 = max(cy - 1, 0)
