@@ -1783,8 +1783,8 @@ def run(
     if driver not in DRIVERS:
         raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
     S = np.empty((2, 6, B, N))
-    S[0, :3] = np.moveaxis(X, 2, 0)
-    S[0, 3:] = np.moveaxis(V, 2, 0)
+    S[0, :3] = X.transpose(2, 0, 1)
+    S[0, 3:] = V.transpose(2, 0, 1)
     min_nn = np.empty((B, n_frames))
     radius = np.empty((B, n_frames))
     # Scratch indexed by numba's thread id, which is below NUMBA_NUM_THREADS.
@@ -1849,12 +1849,16 @@ def _run_parallel(fn: object, args: tuple, threads: int) -> None:
     of PARALLEL_CHUNK work items taken as threads become free, the other threads
     take over its share (docs/MODEL.md, "Kernels").
     """
+    # Each of numba's setters costs microseconds: only the ones that change a value.
     before_threads = numba.get_num_threads()
-    before_chunk = numba.get_parallel_chunksize()
-    numba.set_num_threads(max(1, min(threads, before_threads)))
-    numba.set_parallel_chunksize(PARALLEL_CHUNK)
+    want = max(1, min(threads, before_threads))
+    if want != before_threads:
+        numba.set_num_threads(want)
+    before_chunk = numba.set_parallel_chunksize(PARALLEL_CHUNK)  # returns the old size
     try:
         fn(*args)  # type: ignore[operator]
     finally:
-        numba.set_parallel_chunksize(before_chunk)
-        numba.set_num_threads(before_threads)
+        if before_chunk != PARALLEL_CHUNK:
+            numba.set_parallel_chunksize(before_chunk)
+        if want != before_threads:
+            numba.set_num_threads(before_threads)

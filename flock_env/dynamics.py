@@ -231,7 +231,7 @@ def _check_state(X: npt.ArrayLike, V: npt.ArrayLike) -> tuple[Array, Array]:
         raise ValueError(f"X must have shape (B, N, 3) with N >= 2, got {Xa.shape}")
     if Va.shape != Xa.shape:
         raise ValueError(f"V must have the shape of X {Xa.shape}, got {Va.shape}")
-    if not (np.all(np.isfinite(Xa)) and np.all(np.isfinite(Va))):
+    if not (np.isfinite(Xa).all() and np.isfinite(Va).all()):
         raise ValueError("X and V must be finite")
     return Xa, Va
 
@@ -243,8 +243,10 @@ def _check_weights(J: npt.ArrayLike, B: int, N: int, K: int) -> Array:
         raise ValueError(f"J must have shape ({B}, {K}) or ({B}, {N}, {K}), got {Ja.shape}")
     if not np.all(np.isfinite(Ja)):  # before broadcasting: B K values, not B N K
         raise ValueError("J must be finite (no NaN or inf)")
-    if Ja.shape == (B, K):
-        Ja = np.broadcast_to(Ja[:, None, :], (B, N, K))
+    if Ja.shape == (B, K):  # one copy into a new (B, N, K) array
+        out = np.empty((B, N, K))
+        out[...] = Ja[:, None, :]
+        return out
     return np.ascontiguousarray(Ja)
 
 
