@@ -153,6 +153,13 @@ def test_events_match_the_rule_frame_by_frame(rule: str) -> None:
         assert not iv.broke_up.all()
 
 
+def test_an_interval_of_no_frames_is_refused_by_name() -> None:
+    p = MetricParams(n_agents=10, **SHORT)
+    X, V = initial_state(p, 2, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="at least one frame"):
+        advance_interval(X, V, np.tile([0.2, 0.9, 1.0], (2, 1)), p, n_frames=0, n_max=1)
+
+
 def test_run_observation_dates_sample_events_to_sample_times() -> None:
     p = with_event_check(MetricParams(n_agents=40, n_samples=6, sample_every=10), "samples")
     obs = run_observation(p, (1.0, 0.0, 0.0), 4, 2, n_max=1)
