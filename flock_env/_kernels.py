@@ -411,7 +411,7 @@ def _metric_velocities(W: np.ndarray, n: int, eta: float) -> None:
 
 @njit(inline="always")
 def _keep(W: np.ndarray, w: int, sums: tuple, sdx: float, sdy: float, sdz: float) -> None:
-    """Column w of the scratch W (19, M): the 8 sums of N_i, then X_j1 - X_i (m)."""
+    """Column w of the scratch W (GATHER_ROWS, M): rows 0-7 the sums of N_i, 8-10 X_j1 - X_i (m)."""
     for k in range(8):
         W[k, w] = sums[k]
     W[8, w] = sdx
@@ -517,7 +517,8 @@ def _frame_metric_pairs(
     ids[a + 1] of the block, whose nearest others are then found in one pass.
     Velocities and speeds are read from S[src] and sp, or with O_SEQ from
     S[1 - src] and sp as updated so far this frame (the sequential scheme, one
-    agent per block). rows (2, N) and W (19, N) are scratch (`_keep`).
+    agent per block). rows (2, N) and W (GATHER_ROWS, N) are scratch (rows 0-17,
+    `_keep` and `_metric_updates`).
     """
     R = prm[P_R]
     x = S[src, 0, b]
@@ -639,8 +640,8 @@ def _frame_metric_grid(
     squared distance to the nearest other agent found in them (exact when it is
     below the cell side squared). With O_SEQ (one agent per block) each update is
     copied into Q and sp at once, and the run is copied afresh for every agent.
-    rows (2, N) and W (19, N) are scratch: W rows 0-10 `_keep`, 11-17 the run, 18
-    its agents' indices (as int64).
+    rows (2, N) and W (GATHER_ROWS, N) are scratch: W rows 0-10 `_keep`, 11-17 the
+    run, 18 its agents' indices (as int64).
     """
     R = prm[P_R]
     seq = opt[O_SEQ] != 0
