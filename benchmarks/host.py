@@ -30,26 +30,21 @@ import time
 import numba
 import numpy as np
 
+from benchmarks.env_steps import CASE3
+from benchmarks.throughput import Params, _params, _state
 from flock_env import dynamics
-from flock_env.params import MetricParams, TopologicalParams
 
-CASE3 = (0.190, 0.895, 1.0)
+#: Calls per window of table 1.
 WINDOW = 50
 
-
-CASE3_TOPO = (0.3, 0.9, 1.0, 0.1)
-
-Params = MetricParams | TopologicalParams
 Flocks = tuple[np.ndarray, np.ndarray, np.ndarray, Params, np.ndarray | None]
 
 
 def _flocks(B: int, model: str = "metric", seed: int = 0) -> Flocks:
-    """(X, V, J, params, r0) of B flocks of N = 100 after 100 frames (flying flocks)."""
-    p = MetricParams() if model == "metric" else TopologicalParams()
-    state = dynamics.initial_state(p, B, np.random.default_rng(seed))
-    X, V = state[0], state[1]
-    r0 = state[2] if model == "topological" else None
-    J = np.tile(CASE3 if model == "metric" else CASE3_TOPO, (B, 1))
+    """(X, V, J, params, r0) of B flocks of N = 100 with Case 3 weights, after 100 frames."""
+    p = _params(model, 100)
+    X, V, _, r0 = _state(p, B, seed)
+    J = np.tile(CASE3[p.n_weights], (B, 1))
     run = dynamics.simulate(X, V, J, p, 100, r0=r0)
     return run.X, run.V, J, p, r0
 

@@ -126,14 +126,7 @@ def warm_up(
 @njit(cache=True)
 def _events(
     min_nn: Array, radius: Array, body_length: float, break_radius: float, last_only: bool
-) -> tuple[
-    npt.NDArray[np.bool_],
-    npt.NDArray[np.int64],
-    npt.NDArray[np.bool_],
-    npt.NDArray[np.int64],
-    Array,
-    Array,
-]:
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], Array, Array]:
     """The events of B flocks over F frames (SPEC section 5), in one compiled pass.
 
     Args:
@@ -145,15 +138,13 @@ def _events(
             (event_check "samples"), else every frame's.
 
     Returns:
-        (collided (B,), collision_frame (B,), broke_up (B,), breakup_frame (B,),
-        min over the F frames of min_nn (B,) in m, max of radius (B,) in m); the
-        frames count from 1, -1 where no event. One call instead of some twenty
-        numpy calls: the judge runs at every env step, and at B = 1 it took 22 us
-        in numpy against 7 us here (Zen 3, best of 7 blocks).
+        (collision_frame (B,), breakup_frame (B,), min over the F frames of min_nn
+        (B,) in m, max of radius (B,) in m); the frames count from 1, -1 where no
+        event. One call instead of some twenty numpy calls: the judge runs at
+        every env step, and at B = 1 it took 22 us in numpy against 7 us here
+        (Zen 3, best of 7 blocks).
     """
     B, F = min_nn.shape
-    collided = np.zeros(B, dtype=np.bool_)
-    broke_up = np.zeros(B, dtype=np.bool_)
     collision_frame = np.full(B, -1, dtype=np.int64)
     breakup_frame = np.full(B, -1, dtype=np.int64)
     low = np.empty(B)
@@ -169,14 +160,12 @@ def _events(
             hi = r if r > hi else hi
             if f >= first:
                 if m < body_length and collision_frame[b] < 0:  # SPEC 5: collision
-                    collided[b] = True
                     collision_frame[b] = f + 1
                 if r > break_radius and breakup_frame[b] < 0:  # SPEC 5: breaking-up
-                    broke_up[b] = True
                     breakup_frame[b] = f + 1
         low[b] = lo
         high[b] = hi
-    return collided, collision_frame, broke_up, breakup_frame, low, high
+    return collision_frame, breakup_frame, low, high
 
 
 def fly_interval(
@@ -214,15 +203,15 @@ def _judge(run: FrameRun, params: FlockParams) -> Flight:
     """The Flight of a simulated interval: its events judged by `params.event_check`."""
     if run.min_nn.shape[1] == 0:
         raise ValueError("an interval needs at least one frame to be judged")
-    collided, collision_frame, broke_up, breakup_frame, low, high = _events(
+    collision_frame, breakup_frame, low, high = _events(
         run.min_nn, run.radius, params.body_length, params.break_radius,
         params.event_check == "samples",
     )  # fmt: skip
     return Flight(
         X=run.X,
         V=run.V,
-        collided=collided,
-        broke_up=broke_up,
+        collided=collision_frame >= 0,
+        broke_up=breakup_frame >= 0,
         collision_frame=collision_frame,
         breakup_frame=breakup_frame,
         min_nn=low,
