@@ -21,7 +21,7 @@ Entry points for other modules:
     knn_flock(P, k, d2, idx, use_grid)  compiled (call it from numba): the k nearest
                                         other agents of every agent of one flock
     knn(X, k)                           Python: B flocks, returns (dist, idx)
-    select_keys, key_chain, key_decode  compiled: the k-NN selection by int32 keys
+    select_keys, key_chain, decode_keys compiled: the k-NN selection by int32 keys
                                         of the topological kernel (all pairs, and
                                         its grid blocks) and of the measurements
                                         (all pairs, up to 6 ranks)
@@ -442,6 +442,7 @@ def key_chain(
     q1: int,
     K: int,
     keys: np.ndarray,
+    kcur: np.ndarray,
     L: int,
     label=None,
 ) -> None:
@@ -450,10 +451,14 @@ def key_chain(
     px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
     the candidates' positions (m), candidate q being agent label[q] (or q). The
     key of (i, j) is the bits of f32(r_ij^2) (`_key_of`) with the lowest L
-    bits replaced by j; i itself gets NO_KEY. For each candidate the loop over
-    ii is branch-free and vectorises: the key enters every agent's sorted keys
-    (K + 1, >= m) int32 by a chain of K + 1 compare-exchanges, each one min and
-    one max.
+    bits replaced by j; i itself gets NO_KEY. For each candidate, two
+    branch-free loops over ii that vectorise: its keys of all agents into kcur
+    (>= m,) int32 scratch, then each key enters its agent's sorted keys (K + 1,
+    >= m) int32 by a chain of K + 1 compare-exchanges, each one min and one
+    max. Two loops rather than one: the compiler vectorises a loop by the
+    widths of its widest type, so in one loop with the float64 distances the
+    int32 chain ran 4 agents per AVX2 instruction; alone it runs 8 (the
+    selection at N = 100 about 1.2x faster on Zen 3, docs/PERFORMANCE.md).
     """
     high = np.int32(~((1 << L) - 1))
     for q in range(q0, q1):
@@ -464,7 +469,9 @@ def key_chain(
         fj = float(j)
         jj = np.int32(j)
         for ii in range(m):
-            key = _pair_key(px, py, pz, pi, ii, xj, yj, zj, fj, jj, high)
+            kcur[ii] = _pair_key(px, py, pz, pi, ii, xj, yj, zj, fj, jj, high)
+        for ii in range(m):
+            key = kcur[ii]
             for k in range(K + 1):
                 t = keys[k, ii]
                 keys[k, ii] = min(key, t)
@@ -472,49 +479,58 @@ def key_chain(
 
 
 @njit(inline="always")
-def key_decode(
+def decode_keys(
     x: np.ndarray,
     y: np.ndarray,
     z: np.ndarray,
-    xi: float,
-    yi: float,
-    zi: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
     keys: np.ndarray,
-    ii: int,
+    m: int,
     K: int,
     L: int,
     topd: np.ndarray,
     topj: np.ndarray,
-    col: int,
-) -> bool:
-    """Agent ii's K nearest from its keys into column col of topd, topj; False if they cannot vouch.
+    col0: int,
+    bad: np.ndarray,
+) -> None:
+    """The K nearest of the agents ii < m from their keys into columns col0 + ii of topd, topj.
 
-    x, y, z (N,): the flock's positions (m); (xi, yi, zi): the agent's. The keys
-    order as (distance, index) except between distances that share their top
-    31 - L bits and still differ (relative difference below about 2^(L - 23)).
-    Where such a pair could change the set or the order of the K nearest (two
-    consecutive keys of the K + 1 with equal top bits: different distances, or
-    the K-th and the (K + 1)-th) it returns False and the caller selects the
-    agent again exactly. topd is recomputed by `sq_dist` (as in the pass),
-    inf and index -1 where there are fewer than K candidates.
+    x, y, z (N,): the flock's positions (m); px, py, pz: the agents' (as in
+    `key_chain`). bad[ii] (int32) = 1 where the keys cannot vouch for agent ii,
+    else 0. The keys order as (distance, index) except between distances that
+    share their top 31 - L bits and still differ (relative difference below
+    about 2^(L - 23)). Where such a pair could change the set or the order of
+    the K nearest (two consecutive keys of the K + 1 with equal top bits:
+    different distances, or the K-th and the (K + 1)-th) the agent is bad and
+    the caller selects it again exactly. topd is recomputed by `sq_dist` (as in
+    the pass), inf and index -1 where there are fewer than K candidates
+    (NO_KEY, which sorts last). Branch-free loops over ii, one per rank, that
+    vectorise (an agent at a time, with an early exit, cost about a third of
+    the selection at N = 100).
     """
-    low = (1 << L) - 1
-    prev = -1.0
+    low = np.int32((1 << L) - 1)
+    for ii in range(m):
+        bad[ii] = 0
     for k in range(K):
-        key = keys[k, ii]
-        if key == NO_KEY:
-            topd[k, col] = np.inf
-            topj[k, col] = -1.0
-            continue
-        j = key & low
-        d = sq_dist(xi, yi, zi, x[j], y[j], z[j])  # as in the pass
-        if k > 0 and d != prev and (key >> L) == (keys[k - 1, ii] >> L):
-            return False  # distances that differ but share their top bits
-        topd[k, col] = d
-        topj[k, col] = float(j)
-        prev = d
-    nxt = keys[K, ii]
-    return nxt == NO_KEY or (nxt >> L) != (keys[K - 1, ii] >> L)  # else the K-th and the next tie
+        for ii in range(m):
+            key = keys[k, ii]
+            valid = key != NO_KEY
+            j = (key & low) if valid else np.int32(0)
+            d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
+            d = d if valid else np.inf
+            if k > 0:
+                # distances that differ but share their top bits
+                tie = valid and d != topd[k - 1, col0 + ii] and (key >> L) == (keys[k - 1, ii] >> L)
+                bad[ii] |= np.int32(tie)
+            topd[k, col0 + ii] = d
+            topj[k, col0 + ii] = float(j) if valid else -1.0
+    for ii in range(m):
+        # the K-th and the next tie
+        nxt = keys[K, ii]
+        tie = nxt != NO_KEY and (nxt >> L) == (keys[K - 1, ii] >> L)
+        bad[ii] |= np.int32(tie)
 
 
 @njit(inline="always")
@@ -526,6 +542,7 @@ def select_keys(
     m: int,
     K: int,
     keys: np.ndarray,
+    kcur: np.ndarray,
     topd: np.ndarray,
     topj: np.ndarray,
 ) -> int:
@@ -541,16 +558,17 @@ def select_keys(
 
     One `key_chain` over all j, so that each compare-exchange of the chain is
     one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
-    int32 scratch. K must be known when compiling (a constant such as
-    KEY_RANKS), so that the chain is unrolled into registers; `select_rows`
-    takes any K. Where `key_decode` cannot vouch for an agent, that agent
-    alone is selected again, exactly, by `_insert` over all j. So the
-    neighbours, their order and topd are always those of `_select_unrolled`.
+    and kcur (>= m,) int32 scratch. K must be known when compiling (a constant
+    such as KEY_RANKS), so that the chain is unrolled into registers;
+    `select_rows` takes any K. Where `decode_keys` cannot vouch for an agent,
+    that agent alone is selected again, exactly, by `_insert` over all j. So
+    the neighbours, their order and topd are always those of
+    `_select_unrolled`.
     """
     L = key_shift(x.shape[0])
     clear_keys(keys, K, m)
-    key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, L)
-    return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
+    key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, kcur, L)
+    return _decode_all(x, y, z, P, m, K, keys, kcur, topd, topj, L)
 
 
 @njit(inline="always")
@@ -574,7 +592,7 @@ def select_rows(
     L = key_shift(x.shape[0])
     clear_keys(keys, K, m)
     key_rows(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, kcur, L)
-    return _decode_all(x, y, z, P, m, K, keys, topd, topj, L)
+    return _decode_all(x, y, z, P, m, K, keys, kcur, topd, topj, L)
 
 
 @njit(inline="always")
@@ -586,22 +604,25 @@ def _decode_all(
     m: int,
     K: int,
     keys: np.ndarray,
+    bad: np.ndarray,
     topd: np.ndarray,
     topj: np.ndarray,
     L: int,
 ) -> int:
-    """`key_decode` of the m agents of P; an agent it cannot vouch for is redone by `_insert`.
+    """`decode_keys` of the m agents of P; an agent it cannot vouch for is redone by `_insert`.
 
-    Returns the number of agents redone.
+    bad (>= m,) int32 scratch (the chain's kcur, free by then). Returns the
+    number of agents redone.
     """
     px = P[0]
     py = P[1]
     pz = P[2]
     pi = P[3]
     N = x.shape[0]
+    decode_keys(x, y, z, px, py, pz, keys, m, K, L, topd, topj, 0, bad)
     redone = 0
     for ii in range(m):
-        if key_decode(x, y, z, px[ii], py[ii], pz[ii], keys, ii, K, L, topd, topj, ii):
+        if bad[ii] == 0:
             continue
         redone += 1
         i = int(pi[ii])

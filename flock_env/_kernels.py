@@ -7,7 +7,7 @@ vx, vy, vz (structure of arrays), so that the inner loops over agents read
 contiguous memory and compile to SIMD code.
 
 The physics is written once: `_metric_sums_run` + `_metric_velocity` (metric) and
-`_topological_gather` + `_topological_velocity` (topological) update one agent
+`_topological_gathers` + `_topological_velocity` (topological) update one agent
 from its neighbours. How
 the neighbours are found depends on N only, never on the driver:
     N < GRID_MIN_N: all pairs. Metric: one vectorised pass over j per agent.
@@ -864,6 +864,7 @@ def _select_grid_keys(
     P: np.ndarray,
     topd: np.ndarray,
     topj: np.ndarray,
+    kcur: np.ndarray,
 ) -> int:
     """T_i of the agents ids[lo..hi-1] with the grid, by int32 keys; returns the agents redone.
 
@@ -875,11 +876,11 @@ def _select_grid_keys(
     around it: its cells widened by one along x, in the 3 x 3 rows around its
     row, each a contiguous run of Q (positions sorted by cell) labelled by
     order; they go through `_grid.key_chain` at once for the block. An agent keeps
-    the result where `_grid.key_decode` vouches for it and its K-th is strictly
+    the result where `_grid.decode_keys` vouches for it and its K-th is strictly
     nearer than every unsearched cell (`_grid.free_span`); else it is selected
     again, exactly, by `_grid.knn_one`. So the neighbours, their order and topd
     are those of the all-pairs selection. Column a - lo of topd, topj (K, M) is
-    agent ids[a]'s.
+    agent ids[a]'s. kcur (>= _LANES,) int32 scratch.
     """
     N = x.shape[0]
     L = _grid.key_shift(N)
@@ -927,15 +928,16 @@ def _select_grid_keys(
                 base = nx * (gy + ny * gz)
                 _grid.key_chain(
                     P[0], P[1], P[2], P[3], lanes, Q[0], Q[1], Q[2],
-                    start[base + g0], start[base + g1 + 1], K, keys, L, order,
+                    start[base + g0], start[base + g1 + 1], K, keys, kcur, L, order,
                 )  # fmt: skip
+        _grid.decode_keys(x, y, z, P[0], P[1], P[2], keys, n, K, L, topd, topj, a - lo, kcur)
         for ii in range(n):
             k = ids[a + ii]
             col = a + ii - lo
             xk = x[k]
             yk = y[k]
             zk = z[k]
-            if _grid.key_decode(x, y, z, xk, yk, zk, keys, ii, K, L, topd, topj, col):
+            if kcur[ii] == 0:
                 fx, ox = _grid.free_span(xk, g0, g1, nx, geom[0], h)
                 fy, oy = _grid.free_span(yk, y0, y1, ny, geom[1], h)
                 fz, oz = _grid.free_span(zk, z0, z1, nz, geom[2], h)
@@ -988,7 +990,7 @@ def _select_generic(
 
 
 @njit(inline="always")
-def _topological_gather(
+def _topological_gathers(
     S: np.ndarray,
     src: int,
     vs: int,
@@ -997,7 +999,9 @@ def _topological_gather(
     J: np.ndarray,
     r0: np.ndarray,
     b: int,
-    i: int,
+    ids: np.ndarray,
+    lo: int,
+    hi: int,
     n_c: int,
     R0: float,
     nearest_separation: bool,
@@ -1005,13 +1009,17 @@ def _topological_gather(
     separation: int,
     topd: np.ndarray,
     topj: np.ndarray,
-    ii: int,
     cbrt: np.ndarray,
     W: np.ndarray,
-    w: int,
+    nn: np.ndarray,
+    seq: bool,
+    eta: float,
 ) -> None:
-    """Column w of the scratch W (21, M): agent i of flock b's sums over T_i (topological model).
+    """Agents ids[lo..hi-1] of flock b: their sums over T_i into columns of the scratch W (21, M).
 
+    Column ii (the sequential scheme: column 0, then the agent's velocity at
+    once) holds agent i = ids[lo + ii]'s sums (topological model), and
+    nn[b, i] = its squared nearest-neighbour distance (m^2).
     topd[:n_c, ii], topj[:n_c, ii]: T_i, the squared distances (m^2, ascending) and
     indices of agent i's n_c nearest others (`_select_*`); cbrt[n - 1] = n^(1/3).
     speed_rule: SPEED_INSIDE_RN or SPEED_ALL_NC; separation: SEP_RAW, SEP_UNIT or
@@ -1021,90 +1029,109 @@ def _topological_gather(
     separation sum; 9-11: the centre of mass minus X_i (m); 12-14: V_i; 15:
     |V_i|; 16-19: J1-J4; 20: the new speed (m per frame). `_topological_velocity`
     turns a column into V_i(l+1).
+
+    The loop over the agents is in here, not around a call per agent: an
+    inlined call binds its array arguments anew, and each binding is an atomic
+    reference count (NRT_incref, then NRT_decref) that the compiler could not
+    prune across the branches of the body. Per agent, 9 arrays cost 18 atomic
+    operations, about a third of a topological frame at N = 100 on Zen 3
+    (docs/PERFORMANCE.md, session 14).
     """
-    xi = S[src, 0, b, i]
-    yi = S[src, 1, b, i]
-    zi = S[src, 2, b, i]
-    cx = 0.0
-    cy = 0.0
-    cz = 0.0
-    ax = 0.0
-    ay = 0.0
-    az = 0.0
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    spd = 0.0
-    spd_all = 0.0
-    n_in = 0
-    ri = abs(r0[b, i])
-    for n in range(n_c):
-        j = int(topj[n, ii])
-        dx = S[src, 0, b, j] - xi
-        dy = S[src, 1, b, j] - yi
-        dz = S[src, 2, b, j] - zi
-        cx += dx
-        cy += dy
-        cz += dz
-        ax += S[vs, 3, b, j]
-        ay += S[vs, 4, b, j]
-        az += S[vs, 5, b, j]
-        spd_all += sp[b, j]
-        # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod),
-        # compared as r^2 < R_n^2 (no square root).
-        d2 = topd[n, ii]
-        rn = ri * cbrt[n]
-        if d2 < rn * rn:
-            if separation == SEP_RAW:
-                sx += dx
-                sy += dy
-                sz += dz
-            else:
-                wn = _separation_weight(d2, separation)
-                sx += wn * dx
-                sy += wn * dy
-                sz += wn * dz
-            spd += sp[b, j]
-            n_in += 1
-    if nearest_separation and topd[0, ii] < R0 * R0:
-        # Non-faithful option: the metric model's nearest-neighbour separation
-        # added to the topological sum, with the same weight (docs/MODEL.md).
-        j = int(topj[0, ii])
-        wn = _separation_weight(topd[0, ii], separation)
-        sx += wn * (S[src, 0, b, j] - xi)
-        sy += wn * (S[src, 1, b, j] - yi)
-        sz += wn * (S[src, 2, b, j] - zi)
-    W[0, w] = cx
-    W[1, w] = cy
-    W[2, w] = cz
-    W[3, w] = ax
-    W[4, w] = ay
-    W[5, w] = az
-    W[6, w] = sx
-    W[7, w] = sy
-    W[8, w] = sz
-    W[9, w] = com[b, 0] - xi
-    W[10, w] = com[b, 1] - yi
-    W[11, w] = com[b, 2] - zi
-    W[12, w] = S[src, 3, b, i]
-    W[13, w] = S[src, 4, b, i]
-    W[14, w] = S[src, 5, b, i]
-    W[15, w] = sp[b, i]
-    for k in range(4):
-        W[16 + k, w] = J[b, i, k]
-    # Speed: mean |V_j(n)| over the neighbours inside R_n (or over all n_c with
-    # SPEED_ALL_NC); none: keep own speed.
-    if speed_rule == SPEED_ALL_NC:
-        W[20, w] = spd_all / n_c
-    else:
-        W[20, w] = spd / n_in if n_in > 0 else sp[b, i]
+    dst = 1 - src
+    for ii in range(hi - lo):
+        i = ids[lo + ii]
+        w = 0 if seq else ii
+        xi = S[src, 0, b, i]
+        yi = S[src, 1, b, i]
+        zi = S[src, 2, b, i]
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        spd = 0.0
+        spd_all = 0.0
+        n_in = 0
+        ri = abs(r0[b, i])
+        for n in range(n_c):
+            j = int(topj[n, ii])
+            dx = S[src, 0, b, j] - xi
+            dy = S[src, 1, b, j] - yi
+            dz = S[src, 2, b, j] - zi
+            cx += dx
+            cy += dy
+            cz += dz
+            ax += S[vs, 3, b, j]
+            ay += S[vs, 4, b, j]
+            az += S[vs, 5, b, j]
+            spd_all += sp[b, j]
+            # Theta(R_n - r_i,j(n)) with R_n = |r0_i| n^(1/3)  (eq:VS_topo_mod),
+            # compared as r^2 < R_n^2 (no square root).
+            d2 = topd[n, ii]
+            rn = ri * cbrt[n]
+            if d2 < rn * rn:
+                if separation == SEP_RAW:
+                    sx += dx
+                    sy += dy
+                    sz += dz
+                else:
+                    wn = _separation_weight(d2, separation)
+                    sx += wn * dx
+                    sy += wn * dy
+                    sz += wn * dz
+                spd += sp[b, j]
+                n_in += 1
+        if nearest_separation and topd[0, ii] < R0 * R0:
+            # Non-faithful option: the metric model's nearest-neighbour separation
+            # added to the topological sum, with the same weight (docs/MODEL.md).
+            j = int(topj[0, ii])
+            wn = _separation_weight(topd[0, ii], separation)
+            sx += wn * (S[src, 0, b, j] - xi)
+            sy += wn * (S[src, 1, b, j] - yi)
+            sz += wn * (S[src, 2, b, j] - zi)
+        W[0, w] = cx
+        W[1, w] = cy
+        W[2, w] = cz
+        W[3, w] = ax
+        W[4, w] = ay
+        W[5, w] = az
+        W[6, w] = sx
+        W[7, w] = sy
+        W[8, w] = sz
+        W[9, w] = com[b, 0] - xi
+        W[10, w] = com[b, 1] - yi
+        W[11, w] = com[b, 2] - zi
+        W[12, w] = S[src, 3, b, i]
+        W[13, w] = S[src, 4, b, i]
+        W[14, w] = S[src, 5, b, i]
+        W[15, w] = sp[b, i]
+        for k in range(4):
+            W[16 + k, w] = J[b, i, k]
+        # Speed: mean |V_j(n)| over the neighbours inside R_n (or over all n_c with
+        # SPEED_ALL_NC); none: keep own speed.
+        if speed_rule == SPEED_ALL_NC:
+            W[20, w] = spd_all / n_c
+        else:
+            W[20, w] = spd / n_in if n_in > 0 else sp[b, i]
+        nn[b, i] = topd[0, ii]
+        if seq:
+            # In the sequential scheme each agent is updated before the next one's sums.
+            _topological_velocities(W, 1, float(n_c), eta)
+            S[dst, 3, b, i] = W[0, 0]
+            S[dst, 4, b, i] = W[1, 0]
+            S[dst, 5, b, i] = W[2, 0]
+            sp[b, i] = _speed_now(S, src, b, i)
 
 
 @njit(inline="always")
 def _topological_velocity(
     W: np.ndarray, w: int, n_c: float, eta: float
 ) -> tuple[float, float, float]:
-    """V_i(l+1) (m per frame) of the agent in column w of W (`_topological_gather`)."""
+    """V_i(l+1) (m per frame) of the agent in column w of W (`_topological_gathers`)."""
     # v_TC = unit(mean_{T_i} X_j - X_i)  (eq:VTC_topo, with the mean: SPEC section 3)
     utx, uty, utz = _unit(W[0, w] / n_c, W[1, w] / n_c, W[2, w] / n_c)
     # v_TA = unit(sum_{T_i} V_j)  (eq:VA_topo)
@@ -1188,8 +1215,10 @@ def _frame_topological(
     m = hi - lo
     # T_i of agents ids[lo..hi-1]: the grid from GRID_MIN_N agents, else all pairs
     # (the n_c of the paper with the unrolled selection).
+    # The key paths' int32 scratch: the generic selection's cur, free with n_c = 6.
+    kcur = cur[0].view(np.int32)
     if opt[O_GRID] and n_c == UNROLLED_NC and x.shape[0] >= _LANES:  # P holds a block
-        _select_grid_keys(x, y, z, ids, lo, hi, n_c, geom, start, order, Q, P, topd, topj)
+        _select_grid_keys(x, y, z, ids, lo, hi, n_c, geom, start, order, Q, P, topd, topj, kcur)
     elif opt[O_GRID]:
         for ii in range(m):
             i = ids[lo + ii]
@@ -1200,29 +1229,18 @@ def _frame_topological(
         _gather(x, y, z, ids, lo, hi, P)
         if n_c == UNROLLED_NC:
             keys = P[4 : 5 + UNROLLED_NC].view(np.int32)
-            _grid.select_keys(x, y, z, P, m, UNROLLED_NC, keys, topd, topj)
+            _grid.select_keys(x, y, z, P, m, UNROLLED_NC, keys, kcur, topd, topj)
         else:
             _select_generic(x, y, z, P, m, n_c, topd, topj, cur)
     # The updates: each agent's sums over T_i into a column of P (the selection
     # is done with it), then their velocities by one SIMD loop. In the
     # sequential scheme each agent is updated before the next one's sums.
-    nearest = opt[O_NEAREST] != 0
     eta = prm[P_ETA]
     dst = 1 - src
-    for ii in range(m):
-        i = ids[lo + ii]
-        w = 0 if seq else ii
-        _topological_gather(
-            S, src, vs, sp, com, J, r0, b, i, n_c, prm[P_R0], nearest, opt[O_SPEED],
-            opt[O_SEP], topd, topj, ii, cbrt, P, w,
-        )  # fmt: skip
-        nn[b, i] = topd[0, ii]
-        if seq:
-            _topological_velocities(P, 1, float(n_c), eta)
-            S[dst, 3, b, i] = P[0, 0]
-            S[dst, 4, b, i] = P[1, 0]
-            S[dst, 5, b, i] = P[2, 0]
-            sp[b, i] = _speed_now(S, src, b, i)
+    _topological_gathers(
+        S, src, vs, sp, com, J, r0, b, ids, lo, hi, n_c, prm[P_R0], opt[O_NEAREST] != 0,
+        opt[O_SPEED], opt[O_SEP], topd, topj, cbrt, P, nn, seq, eta,
+    )  # fmt: skip
     if not seq:
         _topological_velocities(P, m, float(n_c), eta)
         for ii in range(m):
@@ -1317,7 +1335,7 @@ def _frame(
     whole with the thread's slot t (a slice taken inside a prange has another
     array type, so it would compile another version); gat (slots, GATHER_ROWS, N)
     is the per-thread work space of the frames (topological: the gathered
-    agents and their keys, then the sums of `_topological_gather`, rows 0-20;
+    agents and their keys, then the sums of `_topological_gathers`, rows 0-20;
     metric: sums 0-10 and the grid's contiguous run 11-18).
     """
     if opt[O_MODEL] == 0:

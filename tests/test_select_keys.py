@@ -37,7 +37,8 @@ def _both(
     keys = np.zeros((K + 1, N), dtype=np.int32)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     d2, j2 = np.full((K, N), 7.0), np.full((K, N), 7.0)
-    redone = _grid.select_keys(x, y, z, P, m, K, keys, d1, j1)
+    kcur = np.zeros(N, dtype=np.int32)
+    redone = _grid.select_keys(x, y, z, P, m, K, keys, kcur, d1, j1)
     _kernels._select_unrolled(x, y, z, P, m, K, d2, j2)
     return redone, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
 
@@ -150,7 +151,10 @@ def _grid_both(
     m = len(serve)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     ids = np.concatenate([[0, 0], serve]).astype(np.int64)  # served from lo = 2
-    redone = _kernels._select_grid_keys(x, y, z, ids, 2, 2 + m, K, geom, start, order, Q, P, d1, j1)
+    kcur = np.zeros(_kernels._LANES, dtype=np.int32)
+    redone = _kernels._select_grid_keys(
+        x, y, z, ids, 2, 2 + m, K, geom, start, order, Q, P, d1, j1, kcur
+    )
     _, _, _, d2, j2 = _both(X, serve)
     return redone, d1[:, :m], j1[:, :m], d2, j2
 
