@@ -6,6 +6,7 @@ Run from the repository root:
     python -m benchmarks.throughput --quick    # under a minute
     python -m benchmarks.throughput --clock cpu --threads 1 --no-load
                                                # per-core cost on a busy machine
+    python -m benchmarks.throughput --load-only    # the under-load table alone
 
 It prints three tables:
 1. kernel rates at N = 100 (B = 1, 16, 64) beside the plain-numpy reference frame
@@ -309,6 +310,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=None, help="timings per entry")
     parser.add_argument("--threads", type=int, default=None, help="numba threads to use")
     parser.add_argument("--no-load", action="store_true", help="skip the under-load table")
+    parser.add_argument("--load-only", action="store_true", help="only the under-load table")
     parser.add_argument(
         "--clock", choices=("wall", "cpu"), default="wall", help="time tables 1 and 3 by"
     )
@@ -328,6 +330,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"load average before: {_load()}  (other processes on the machine skew timings)")
     print(f"warm-up (numba compilation, untimed below): {_warm_up():.1f} s")
     print()
+    if args.load_only:
+        _under_load_table(args.quick, repeats)
+        return
     _rates_table(args.quick, repeats)
     if not args.no_load:
         _under_load_table(args.quick, repeats)
