@@ -30,7 +30,7 @@ except ImportError:
 
 
 def _count_under_gdb() -> None:
-    """Count the hits of both breakpoints between the two markers the program prints."""
+    """Count the hits of both breakpoints between the program's three os.getppid() marks."""
     hits = {"n": 0}
     marks: list[int] = []
 

@@ -457,8 +457,9 @@ def key_chain(
     >= m) int32 by a chain of K + 1 compare-exchanges, each one min and one
     max. Two loops rather than one: the compiler vectorises a loop by the
     widths of its widest type, so in one loop with the float64 distances the
-    int32 chain ran 4 agents per AVX2 instruction; alone it runs 8 (the
-    selection at N = 100 about 1.2x faster on Zen 3, docs/PERFORMANCE.md).
+    int32 chain ran 4 agents per AVX2 instruction; alone it runs 8 (with
+    `decode_keys`, `select_keys` at N = 100 1.46x faster on Zen 3,
+    docs/PERFORMANCE.md, session 14).
     """
     high = np.int32(~((1 << L) - 1))
     for q in range(q0, q1):

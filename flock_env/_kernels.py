@@ -937,7 +937,7 @@ def _select_grid_keys(
             xk = x[k]
             yk = y[k]
             zk = z[k]
-            if kcur[ii] == 0:
+            if kcur[ii] == 0:  # kcur: decode_keys' bad flags, 0 where the keys vouch
                 fx, ox = _grid.free_span(xk, g0, g1, nx, geom[0], h)
                 fy, oy = _grid.free_span(yk, y0, y1, ny, geom[1], h)
                 fz, oz = _grid.free_span(zk, z0, z1, nz, geom[2], h)
@@ -1034,8 +1034,9 @@ def _topological_gathers(
     inlined call binds its array arguments anew, and each binding is an atomic
     reference count (NRT_incref, then NRT_decref) that the compiler could not
     prune across the branches of the body. Per agent, 9 arrays cost 18 atomic
-    operations, about a third of a topological frame at N = 100 on Zen 3
-    (docs/PERFORMANCE.md, session 14).
+    operations; with those of the per-agent key decode before `_grid.decode_keys`
+    they drew a quarter of a one-thread profile of topological frames at N = 100
+    on Zen 3 (docs/PERFORMANCE.md, session 14).
     """
     dst = 1 - src
     for ii in range(hi - lo):
