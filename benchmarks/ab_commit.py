@@ -7,7 +7,11 @@ grid. This copies `git show COMMIT:flock_env/...` into a temporary package
 two packages' `simulate` in one process, so that both see the same load:
 
     .venv/bin/python -m benchmarks.ab_commit 8d9ecc1 [--model topological]
-        [--B 64] [--N 100] [--threads 1] [--frames 200] [--repeats 7]
+        [--B 64] [--N 100] [--threads 1] [--frames 200] [--repeats 7] [--after 0]
+
+With --after F the timed calls start from the state the new package reaches
+after F frames (e.g. --after 800: the default topological reading's flocks
+have all collided by then, and their near-coincident agents make key ties).
 
 It prints the largest difference of the final states (0.0 where the change is
 bit-identical) and both rates: the best of the alternated calls, their ratio,
@@ -63,6 +67,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--after", type=int, default=0, help="start after this many frames (0)")
     args = ap.parse_args(argv)
     numba.set_num_threads(args.threads)
     with tempfile.TemporaryDirectory() as tmp:
@@ -73,6 +78,9 @@ def main(argv: list[str] | None = None) -> None:
         p_new = _params(args.model, args.N)
         p_old = getattr(old_params, type(p_new).__name__)(n_agents=args.N)
         X, V, J, r0 = _state(p_new, args.B, 0)
+        if args.after > 0:
+            first = dynamics.simulate(X, V, J, p_new, args.after, r0)
+            X, V = first.X, first.V
         F = args.frames
 
         def new() -> object:
@@ -83,7 +91,8 @@ def main(argv: list[str] | None = None) -> None:
 
         a, b = new(), old()  # also compiles both
         print(f"load {os.getloadavg()[0]:.2f}; {args.model}, B = {args.B}, N = {args.N}, "
-              f"{F} frames per call, {args.threads} thread(s), against {args.commit}")  # fmt: skip
+              f"{F} frames per call after {args.after}, {args.threads} thread(s), "
+              f"against {args.commit}")  # fmt: skip
         print(f"max |X new - X old| {np.abs(a.X - b.X).max():.2e}, "  # type: ignore[attr-defined]
               f"|V| {np.abs(a.V - b.V).max():.2e}")  # type: ignore[attr-defined]  # fmt: skip
         t_old, t_new = [], []

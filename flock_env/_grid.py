@@ -382,6 +382,8 @@ def _key_of(typingctx, d, high, j):  # type: ignore[no-untyped-def]
 #: Ranks of the compiled key selection (its chain unrolled into registers): the
 #: n_c = 6 of the paper; the measurements' all-pairs k-NN uses it up to 6 ranks.
 KEY_RANKS = 6
+#: Candidates that `key_chain` pushes through the agents' keys in one pass.
+CHAIN_GROUP = 4
 #: Largest int32: the key of "no agent" (self, and empty ranks) in `select_keys`.
 NO_KEY = np.int32(np.iinfo(np.int32).max)
 
@@ -445,24 +447,76 @@ def key_chain(
     kcur: np.ndarray,
     L: int,
     label=None,
+    aligned: bool = False,
 ) -> None:
     """Push the candidates q0..q1-1 through the K + 1 smallest keys of the agents ii < m.
 
     px, py, pz, pi: the agents' positions (m) and indices (as floats); cx, cy, cz:
     the candidates' positions (m), candidate q being agent label[q] (or q). The
     key of (i, j) is the bits of f32(r_ij^2) (`_key_of`) with the lowest L
-    bits replaced by j; i itself gets NO_KEY. For each candidate, two
-    branch-free loops over ii that vectorise: its keys of all agents into kcur
-    (>= m,) int32 scratch, then each key enters its agent's sorted keys (K + 1,
-    >= m) int32 by a chain of K + 1 compare-exchanges, each one min and one
-    max. Two loops rather than one: the compiler vectorises a loop by the
-    widths of its widest type, so in one loop with the float64 distances the
-    int32 chain ran 4 agents per AVX2 instruction; alone it runs 8 (with
-    `decode_keys`, `select_keys` at N = 100 1.46x faster on Zen 3,
-    docs/PERFORMANCE.md, session 14).
+    bits replaced by j; i itself gets NO_KEY. For CHAIN_GROUP (4) candidates
+    at a time, branch-free loops over ii that vectorise: their keys of all
+    agents into CHAIN_GROUP rows of kcur (>= CHAIN_GROUP * m,) int32 scratch,
+    then one pass in which each agent's sorted keys (K + 1, >= m) int32 take
+    the four keys by four chains of K + 1 compare-exchanges (each one min and
+    one max), the second chain reading each level as the first left it; the
+    rest of the candidates one at a time. The keys are distinct (NO_KEY
+    aside), so the K + 1 smallest do not depend on the order of insertion.
+    Separate loops for the keys and the chains: the compiler vectorises a
+    loop by the width of its widest type, so in one loop with the float64
+    distances the int32 chain ran 4 agents per AVX2 instruction; alone it
+    runs 8 (with `decode_keys`, `select_keys` at N = 100 1.46x faster on Zen
+    3, docs/PERFORMANCE.md, session 14). Four candidates per pass load and
+    store the agents' keys once instead of four times. aligned: agent ii is
+    candidate ii (pi[ii] == ii, no label, q0 = 0, q1 = m, every agent of the
+    flock in order), so the keys need no self test per pair: the self key is
+    set to NO_KEY after each row (with both, the frame 1.15-1.25x faster at
+    N = 100, docs/PERFORMANCE.md, session 15).
     """
+    if kcur.shape[0] < CHAIN_GROUP * m:
+        raise ValueError("key_chain: kcur needs CHAIN_GROUP * m entries")
     high = np.int32(~((1 << L) - 1))
-    for q in range(q0, q1):
+    q = q0
+    while q + CHAIN_GROUP <= q1:
+        # CHAIN_GROUP candidates per pass: their keys of all agents into rows of kcur,
+        # then one pass of the agents' keys through four chains at once.
+        for r in range(CHAIN_GROUP):
+            qq = q + r
+            j = qq if label is None else label[qq]
+            xj = cx[qq]
+            yj = cy[qq]
+            zj = cz[qq]
+            fj = float(j)
+            jj = np.int32(j)
+            row = r * m
+            if aligned:
+                # Agent ii is candidate ii: no test per agent, the one self key after.
+                for ii in range(m):
+                    d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
+                    kcur[row + ii] = _key_of(d, high, jj)
+                kcur[row + qq] = NO_KEY
+            else:
+                for ii in range(m):
+                    kcur[row + ii] = _pair_key(px, py, pz, pi, ii, xj, yj, zj, fj, jj, high)
+        for ii in range(m):
+            k1 = kcur[ii]
+            k2 = kcur[m + ii]
+            k3 = kcur[2 * m + ii]
+            k4 = kcur[3 * m + ii]
+            for k in range(K + 1):
+                # Level k of the sorted keys after inserting k1, then k2, k3, k4: each
+                # chain reads the level the one before it left (a, b, c).
+                t = keys[k, ii]
+                a = min(k1, t)
+                k1 = max(k1, t)
+                b = min(k2, a)
+                k2 = max(k2, a)
+                c = min(k3, b)
+                k3 = max(k3, b)
+                keys[k, ii] = min(k4, c)
+                k4 = max(k4, c)
+        q += CHAIN_GROUP
+    for q in range(q, q1):
         xj = cx[q]
         yj = cy[q]
         zj = cz[q]
@@ -559,7 +613,7 @@ def select_keys(
 
     One `key_chain` over all j, so that each compare-exchange of the chain is
     one min and one max (8 agents per AVX2 instruction); keys (K + 1, >= m)
-    and kcur (>= m,) int32 scratch. K must be known when compiling (a constant
+    and kcur (>= CHAIN_GROUP * m,) int32 scratch. K must be known when compiling (a constant
     such as KEY_RANKS), so that the chain is unrolled into registers;
     `select_rows` takes any K. Where `decode_keys` cannot vouch for an agent,
     that agent alone is selected again, exactly, by `_insert` over all j. So
@@ -568,7 +622,11 @@ def select_keys(
     """
     L = key_shift(x.shape[0])
     clear_keys(keys, K, m)
-    key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, x.shape[0], K, keys, kcur, L)
+    N = x.shape[0]
+    aligned = m == N  # every agent, in order (the synchronous frame and the measurements)
+    for ii in range(m):
+        aligned = aligned and P[3, ii] == float(ii)
+    key_chain(P[0], P[1], P[2], P[3], m, x, y, z, 0, N, K, keys, kcur, L, None, aligned)
     return _decode_all(x, y, z, P, m, K, keys, kcur, topd, topj, L)
 
 
@@ -614,6 +672,16 @@ def _decode_all(
 
     bad (>= m,) int32 scratch (the chain's kcur, free by then). Returns the
     number of agents redone.
+
+    The redo only inserts the candidates whose key has top bits (above the L
+    index bits) at most those of the agent's (K + 1)-th key, keys[K]: rounding
+    to float32 and dropping low bits are monotone, so a candidate with higher
+    top bits is strictly farther than each of the K + 1 candidates of the keys
+    and cannot be among the K nearest. The others, typically K + 1 to a few
+    more, go through the exact (distance, index) `_insert`. The same result as
+    inserting every candidate. At N = 100 it cuts the cost of a redo about
+    tenfold, and flocks that have collided (near-coincident agents, whose keys
+    tie) redo a few agents per frame (docs/PERFORMANCE.md, session 15).
     """
     px = P[0]
     py = P[1]
@@ -621,19 +689,23 @@ def _decode_all(
     pi = P[3]
     N = x.shape[0]
     decode_keys(x, y, z, px, py, pz, keys, m, K, L, topd, topj, 0, bad)
+    high = np.int32(~((1 << L) - 1))
+    zero = np.int32(0)
     redone = 0
     for ii in range(m):
         if bad[ii] == 0:
             continue
         redone += 1
         i = int(pi[ii])
+        top = keys[K, ii] >> L  # NO_KEY (fewer than K + 1 candidates): every candidate
         for k in range(K):
             topd[k, ii] = np.inf
             topj[k, ii] = -1.0
         for j in range(N):
             if j != i:
-                d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])
-                _insert(d, float(j), K, topd, topj, ii)
+                d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
+                if (_key_of(d, high, zero) >> L) <= top:
+                    _insert(d, float(j), K, topd, topj, ii)
     return redone
 
 

@@ -880,7 +880,7 @@ def _select_grid_keys(
     nearer than every unsearched cell (`_grid.free_span`); else it is selected
     again, exactly, by `_grid.knn_one`. So the neighbours, their order and topd
     are those of the all-pairs selection. Column a - lo of topd, topj (K, M) is
-    agent ids[a]'s. kcur (>= _LANES,) int32 scratch.
+    agent ids[a]'s. kcur (>= _grid.CHAIN_GROUP * _LANES,) int32 scratch.
     """
     N = x.shape[0]
     L = _grid.key_shift(N)
@@ -1216,8 +1216,9 @@ def _frame_topological(
     m = hi - lo
     # T_i of agents ids[lo..hi-1]: the grid from GRID_MIN_N agents, else all pairs
     # (the n_c of the paper with the unrolled selection).
-    # The key paths' int32 scratch: the generic selection's cur, free with n_c = 6.
-    kcur = cur[0].view(np.int32)
+    # The key paths' int32 scratch (4N >= CHAIN_GROUP agents' rows): the generic
+    # selection's cur (2, N), free with n_c = 6.
+    kcur = cur.reshape(cur.size).view(np.int32)
     if opt[O_GRID] and n_c == UNROLLED_NC and x.shape[0] >= _LANES:  # P holds a block
         _select_grid_keys(x, y, z, ids, lo, hi, n_c, geom, start, order, Q, P, topd, topj, kcur)
     elif opt[O_GRID]:

@@ -387,7 +387,7 @@ def _neighbours(
     keys = np.empty((K + 1, M), dtype=np.int32)
     topd = np.empty((K, M))
     topj = np.empty((K, M))
-    kcur = np.empty(M, dtype=np.int32)
+    kcur = np.empty(_grid.CHAIN_GROUP * M, dtype=np.int32)
     if k <= _grid.KEY_RANKS:
         # Up to 6 ranks (the envs' default): the chain unrolled into registers.
         _grid.select_keys(P[0], P[1], P[2], P, M, _grid.KEY_RANKS, keys, kcur, topd, topj)

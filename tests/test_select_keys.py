@@ -37,7 +37,7 @@ def _both(
     keys = np.zeros((K + 1, N), dtype=np.int32)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     d2, j2 = np.full((K, N), 7.0), np.full((K, N), 7.0)
-    kcur = np.zeros(N, dtype=np.int32)
+    kcur = np.zeros(_grid.CHAIN_GROUP * N, dtype=np.int32)
     redone = _grid.select_keys(x, y, z, P, m, K, keys, kcur, d1, j1)
     _kernels._select_unrolled(x, y, z, P, m, K, d2, j2)
     return redone, d1[:, :m], j1[:, :m], d2[:, :m], j2[:, :m]
@@ -110,6 +110,51 @@ def test_near_ties_are_selected_again_exactly(rank: int) -> None:
     np.testing.assert_array_equal(j1, j2)
 
 
+@pytest.mark.parametrize("rank", [0, 2, K - 1])
+def test_near_ties_with_every_agent_served(rank: int) -> None:
+    """Every agent, in order (the chain's pass without a self test per pair, the self
+    key set after) and permuted (the test per pair): the chain's result, agent 0 redone."""
+    X = _near_tie(16, rank)
+    for serve in (np.arange(16), np.random.default_rng(rank).permutation(16)):
+        redone, d1, j1, d2, j2 = _both(X, serve)
+        assert redone >= 1
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_array_equal(j1, j2)
+
+
+def test_a_short_scratch_row_is_refused() -> None:
+    """kcur holds CHAIN_GROUP rows of keys: a shorter one is an error, not a write past it."""
+    N = 12
+    X = np.random.default_rng(2).uniform(-1.0, 1.0, size=(N, 3))
+    x, y, z = (np.ascontiguousarray(X[:, c]) for c in range(3))
+    P = np.zeros((19, N))
+    P[:3] = X.T
+    P[3] = np.arange(N)
+    keys = np.zeros((K + 1, N), dtype=np.int32)
+    topd, topj = np.zeros((K, N)), np.zeros((K, N))
+    with pytest.raises(ValueError, match="kcur"):
+        _grid.select_keys(x, y, z, P, N, K, keys, np.zeros(N, dtype=np.int32), topd, topj)
+
+
+def test_collided_flocks_equal_the_chain() -> None:
+    """States of the faithful reading after 400 frames: near-coincident agents, whose
+    keys tie, so that many agents are redone (by the pass over the candidates whose top
+    bits can still make the K nearest); the result is the chain's for every agent."""
+    tp = TopologicalParams(n_agents=60)
+    rng = np.random.default_rng(0)
+    X, V, r0 = dynamics.initial_state(tp, 4, rng)
+    J = rng.uniform(0.0, 1.0, (4, 4))
+    final = simulate(X, V, J, tp, 400, r0).X
+    total = 0
+    for b in range(4):
+        for serve in (None, np.arange(1, 60, 2)):
+            redone, d1, j1, d2, j2 = _both(final[b], serve)
+            total += redone
+            np.testing.assert_array_equal(d1, d2)
+            np.testing.assert_array_equal(j1, j2)
+    assert total >= 10  # the redo was exercised
+
+
 def test_frame_with_a_near_tie_at_the_kth_rank_takes_the_true_neighbours() -> None:
     """Through the kernel: the 6th neighbour is the nearer of the near-tied pair."""
     N = 16
@@ -151,7 +196,7 @@ def _grid_both(
     m = len(serve)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     ids = np.concatenate([[0, 0], serve]).astype(np.int64)  # served from lo = 2
-    kcur = np.zeros(_kernels._LANES, dtype=np.int32)
+    kcur = np.zeros(_grid.CHAIN_GROUP * _kernels._LANES, dtype=np.int32)
     redone = _kernels._select_grid_keys(
         x, y, z, ids, 2, 2 + m, K, geom, start, order, Q, P, d1, j1, kcur
     )

@@ -36,7 +36,7 @@ def _rows_and_chain(
     P[:3, :m] = X[serve].T
     P[3, :m] = serve
     keys = np.zeros((K + 1, N), dtype=np.int32)
-    kcur = np.zeros(N, dtype=np.int32)
+    kcur = np.zeros(_grid.CHAIN_GROUP * N, dtype=np.int32)
     d1, j1 = np.full((K, N), 7.0), np.full((K, N), 7.0)
     redone = _grid.select_rows(x, y, z, P, m, K, keys, kcur, d1, j1)
     everyone = np.ones(N, dtype=np.bool_)
