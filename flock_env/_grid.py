@@ -516,7 +516,8 @@ def key_chain(
                 keys[k, ii] = min(k4, c)
                 k4 = max(k4, c)
         q += CHAIN_GROUP
-    for q in range(q, q1):
+    rest = q
+    for q in range(rest, q1):
         xj = cx[q]
         yj = cy[q]
         zj = cz[q]
