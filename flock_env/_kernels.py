@@ -1704,8 +1704,9 @@ usable_cpus = _threads.usable_cpus
 
 #: One-thread cost per agent pair and frame (s), for the load rule's estimate of a
 #: call's work (measured: metric N = 100 about 12 us per flock-frame on one thread;
-#: topological about 2x; the grid caps the pairs at about GRID_MIN_N per agent).
-PAIR_COST_S = {0: 1.2e-9, 1: 2.5e-9}
+#: topological 18 us since session 15's key selection, make bench row 1 at B = 1,
+#: 2.5e-9 before; the grid caps the pairs at about GRID_MIN_N per agent).
+PAIR_COST_S = {0: 1.2e-9, 1: 1.8e-9}
 
 
 def region_work(model: int, B: int, N: int, n_frames: int) -> float:

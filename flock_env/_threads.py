@@ -14,7 +14,11 @@ processes (load about 2 besides ours; `make bench`, 15 December) the metric
 intervals of 64 flocks (~19 ms) gave 0.91 and then 0.84, the 50-frame metric
 calls (~38 ms) 0.99-1.05 and the topological intervals (~35 ms) 1.36-1.42: the
 threshold is set between them, so that no measured row is slower than one
-thread. The rule:
+thread. Session 15's faster topological selection brought its intervals of 64
+flocks to about 26 ms (23 ms of frames by `_kernels.PAIR_COST_S`, 3 ms of
+measurement), which gave 0.83 on two threads under load in that session's
+`make bench` and 1.05-1.25 in session 14's: the threshold is now 30 ms, and
+they run on the free CPU. The rule:
 
     free = usable CPUs - (runnable tasks of other processes)
     threads <= all usable CPUs           if the region's estimated work >= LONG_REGION_S
@@ -42,7 +46,7 @@ SAMPLE_EVERY_S: float = 0.5
 #: Weight of a new sample in the smoothed load (an exponential moving average).
 SMOOTHING: float = 0.5
 #: Regions of at least this much one-thread work (s) use every usable CPU even under load.
-LONG_REGION_S: float = 0.025
+LONG_REGION_S: float = 0.030
 #: False: ignore the other processes (threads from the CPUs alone), e.g. to time
 #: two threads on a loaded machine (benchmarks/throughput.py does).
 LOAD_AWARE: bool = True

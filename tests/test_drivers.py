@@ -134,11 +134,15 @@ def test_load_rule_leaves_threads_to_free_cpus(monkeypatch: pytest.MonkeyPatch) 
         assert _kernels.choose_threads(64, 100, 0.1 * long) == free
         assert _threads.region_threads(64, long) == 2  # long: every usable CPU
         assert _threads.region_threads(1, long) == 1  # never more threads than flocks
-    # The kernels' estimate: an env step of 16 flocks and a metric interval of 64
-    # (20 frames) are short, 50 metric frames of 64 and a topological interval long.
+    # The kernels' estimate: an env step of 16 flocks, a metric interval of 64
+    # (20 frames) and a topological one with its measurement are short, 50 frames of
+    # 64 flocks long (docs/MODEL.md, "Threads").
+    from flock_env import _measure
+
     assert _kernels.region_work(0, 16, 100, 20) < _kernels.region_work(0, 64, 100, 20) < long
+    assert _kernels.region_work(1, 64, 100, 20) + 64 * 100 * _measure.MEASURE_COST_S < long
     assert long <= _kernels.region_work(0, 64, 100, 50)
-    assert long <= _kernels.region_work(1, 64, 100, 20)
+    assert long <= _kernels.region_work(1, 64, 100, 50)
     monkeypatch.setattr(_threads, "LOAD_AWARE", False)
     assert _threads.free_cpus() == 2  # the other processes ignored
 
