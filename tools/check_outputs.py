@@ -199,10 +199,16 @@ def run_all(
     return log
 
 
+#: The top-level entries of --out that this tool writes (all it may empty).
+OWN = frozenset({"compare", "optimize", "reproduce"})
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run, hash, and write or compare the manifest; returns the exit code."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", required=True, help="work directory (emptied first)")
+    p.add_argument(
+        "--out", required=True, help="work directory (emptied first; new, empty or its own)"
+    )
     p.add_argument("--write", help="write the manifest here")
     p.add_argument("--against", help="compare with this manifest; exit 1 on a difference")
     p.add_argument("--threads", type=int, default=None, help="NUMBA_NUM_THREADS")
@@ -211,6 +217,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--source", type=Path, help="import the package from this source tree")
     args = p.parse_args(argv)
     root = Path(args.out).absolute()
+    foreign = sorted(c.name for c in root.iterdir() if c.name not in OWN) if root.is_dir() else []
+    if foreign or (root.exists() and not root.is_dir()):
+        # --out is emptied first: refuse a directory this tool did not fill.
+        p.error(f"--out {root} holds other files ({', '.join(foreign[:5]) or root.name}); "
+                "it is emptied first, so name a new or empty directory")  # fmt: skip
     shutil.rmtree(root, ignore_errors=True)
     root.mkdir(parents=True)
     log = run_all(root, args.threads, args.no_jit, args.source, args.small or args.no_jit)
