@@ -382,7 +382,8 @@ def _key_of(typingctx, d, high, j):  # type: ignore[no-untyped-def]
 #: Ranks of the compiled key selection (its chain unrolled into registers): the
 #: n_c = 6 of the paper; the measurements' all-pairs k-NN uses it up to 6 ranks.
 KEY_RANKS = 6
-#: Candidates that `key_chain` pushes through the agents' keys in one pass.
+#: Candidates that `key_chain` pushes through the agents' keys in one pass (its
+#: chain pass is written out for four: k1..k4).
 CHAIN_GROUP = 4
 #: Largest int32: the key of "no agent" (self, and empty ranks) in `select_keys`.
 NO_KEY = np.int32(np.iinfo(np.int32).max)
@@ -470,8 +471,8 @@ def key_chain(
     store the agents' keys once instead of four times. aligned: agent ii is
     candidate ii (pi[ii] == ii, no label, q0 = 0, q1 = m, every agent of the
     flock in order), so the keys need no self test per pair: the self key is
-    set to NO_KEY after each row (with both, the frame 1.15-1.25x faster at
-    N = 100, docs/PERFORMANCE.md, session 15).
+    set to NO_KEY after each row (with both and `_decode_all`'s narrower redo,
+    the frame 1.12-1.27x faster at N = 100, docs/PERFORMANCE.md, session 15).
     """
     if kcur.shape[0] < CHAIN_GROUP * m:
         raise ValueError("key_chain: kcur needs CHAIN_GROUP * m entries")
