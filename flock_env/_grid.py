@@ -412,15 +412,33 @@ def _pair_key(
     jj: np.int32,
     high: np.int32,
 ) -> np.int32:
-    """The key of agent ii and candidate j: `_key_of` their squared distance, NO_KEY if j is ii.
+    """The key of agent ii and candidate j: `_key_at`, NO_KEY if j is ii.
 
     px, py, pz, pi as in `key_chain`; (xj, yj, zj): j's position (m), fj and jj
-    its index as a float and as an int32. The one key formula of `key_chain`
-    and `key_rows`.
+    its index as a float and as an int32.
+    """
+    key = _key_at(px, py, pz, ii, xj, yj, zj, jj, high)
+    return NO_KEY if pi[ii] == fj else key
+
+
+@njit(inline="always")
+def _key_at(
+    px: np.ndarray,
+    py: np.ndarray,
+    pz: np.ndarray,
+    ii: int,
+    xj: float,
+    yj: float,
+    zj: float,
+    jj: np.int32,
+    high: np.int32,
+) -> np.int32:
+    """`_key_of` the squared distance of agent ii and (xj, yj, zj), with index bits jj.
+
+    The one key formula of `key_chain`, `key_rows` and `_decode_all`'s redo.
     """
     d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-    key = _key_of(d, high, jj)  # 32-bit lanes (numba widens int32 | int32)
-    return NO_KEY if pi[ii] == fj else key
+    return _key_of(d, high, jj)  # 32-bit lanes (numba widens int32 | int32)
 
 
 @njit(inline="always")
@@ -493,8 +511,7 @@ def key_chain(
             if aligned:
                 # Agent ii is candidate ii: no test per agent, the one self key after.
                 for ii in range(m):
-                    d = sq_dist(px[ii], py[ii], pz[ii], xj, yj, zj)
-                    kcur[row + ii] = _key_of(d, high, jj)
+                    kcur[row + ii] = _key_at(px, py, pz, ii, xj, yj, zj, jj, high)
                 kcur[row + qq] = NO_KEY
             else:
                 for ii in range(m):
@@ -705,8 +722,8 @@ def _decode_all(
             topj[k, ii] = -1.0
         for j in range(N):
             if j != i:
-                d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
-                if (_key_of(d, high, zero) >> L) <= top:
+                if (_key_at(px, py, pz, ii, x[j], y[j], z[j], zero, high) >> L) <= top:
+                    d = sq_dist(px[ii], py[ii], pz[ii], x[j], y[j], z[j])  # as in the pass
                     _insert(d, float(j), K, topd, topj, ii)
     return redone
 
