@@ -189,14 +189,15 @@ def _under_load_table(quick: bool, repeats: int) -> None:
     (`measures.snapshot`, a prange over flocks from 64 flocks); one vector-env
     step's frames (B = 16, 20 frames: a short call); an observation's interval
     (`advance_interval`: 20 frames and the measurement in one parallel region,
-    as `run_observation` and the reproduce targets run them).
+    as `run_observation` and the reproduce targets run them), for 64 flocks and,
+    a long region that keeps two threads under load, for 512.
     """
     threads = numba.get_num_threads()
     print(
         f"2. Under load: two busy processes started; default settings ({threads} numba "
-        "threads, auto driver, load rule) vs one thread, B = 64 (one row 16), N = 100"
+        "threads, auto driver, load rule) vs one thread, B = 64 unless named, N = 100"
     )
-    header = f"{'what':<28}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}"
+    header = f"{'what':<32}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}"
     print(header)
     print("-" * len(header))
     ctx = mp.get_context("spawn")
@@ -223,6 +224,9 @@ def _under_load_table(quick: bool, repeats: int) -> None:
         for model in MODELS:
             rows.append((f"{model} interval fr/s", partial(_interval_time, model, 64, intervals,
                          repeats), 64 * 20 * intervals))  # fmt: skip
+        # A long region (about 0.2 s of one-thread work): two threads even under load.
+        rows.append(("topological B=512 x 2 int. fr/s", partial(_interval_time, "topological",
+                     512, 2, repeats), 512 * 20 * 2))  # fmt: skip
         for name, timed, work in rows:
             best = {"default": np.inf, "one": np.inf}
             for _ in range(rounds):  # interleaved, so both see the same load
@@ -233,7 +237,7 @@ def _under_load_table(quick: bool, repeats: int) -> None:
                 finally:
                     numba.set_num_threads(threads)
             r_def, r_one = work / best["default"], work / best["one"]
-            print(f"{name:<28}{r_def:>12,.0f}{r_one:>13,.0f}{r_def / r_one:>8.2f}")
+            print(f"{name:<32}{r_def:>12,.0f}{r_one:>13,.0f}{r_def / r_one:>8.2f}")
         print(
             f"(the load rule saw {_threads.other_load():.1f} runnable tasks of other processes: "
             f"{_threads.free_cpus()} free CPU(s) of {_threads.usable_cpus()})"

@@ -17,8 +17,17 @@ threshold is set between them, so that no measured row is slower than one
 thread. Session 15's faster topological selection brought its intervals of 64
 flocks to about 26 ms (23 ms of frames by `_kernels.PAIR_COST_S`, 3 ms of
 measurement), which gave 0.83 on two threads under load in that session's
-`make bench` and 1.05-1.25 in session 14's: the threshold is now 30 ms, and
-they run on the free CPU. The rule:
+`make bench` and 1.05-1.25 in session 14's: the threshold went to 30 ms.
+In session 16's `make bench` (a fast host phase: the kernels ran 1.4-1.8x
+faster than the cost model says) the 50-frame metric calls of 64 flocks
+(38 ms by the model, about 27 ms of real one-thread work) gave 0.86. Two
+busy processes and one thread of ours share 2 CPUs as 3 tasks, and the
+scheduler often leaves our thread a CPU of its own; two threads of ours make
+4 tasks, 2 per CPU, so they get about one CPU between them and gain little
+over one thread at best, while every region still waits for the descheduled
+one. The threshold is now 100 ms: every row of that table but the last (a
+topological interval of 512 flocks, about 0.2 s) runs on the free CPU under
+load. The rule:
 
     free = usable CPUs - (runnable tasks of other processes)
     threads <= all usable CPUs           if the region's estimated work >= LONG_REGION_S
@@ -46,7 +55,7 @@ SAMPLE_EVERY_S: float = 0.5
 #: Weight of a new sample in the smoothed load (an exponential moving average).
 SMOOTHING: float = 0.5
 #: Regions of at least this much one-thread work (s) use every usable CPU even under load.
-LONG_REGION_S: float = 0.030
+LONG_REGION_S: float = 0.100
 #: False: ignore the other processes (threads from the CPUs alone), e.g. to time
 #: two threads on a loaded machine (benchmarks/throughput.py does).
 LOAD_AWARE: bool = True

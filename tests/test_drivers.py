@@ -135,14 +135,19 @@ def test_load_rule_leaves_threads_to_free_cpus(monkeypatch: pytest.MonkeyPatch) 
         assert _threads.region_threads(64, long) == 2  # long: every usable CPU
         assert _threads.region_threads(1, long) == 1  # never more threads than flocks
     # The kernels' estimate: an env step of 16 flocks, a metric interval of 64
-    # (20 frames) and a topological one with its measurement are short, 50 frames of
-    # 64 flocks long (docs/MODEL.md, "Threads").
+    # (20 frames), a topological one with its measurement and 50 frames of 64 flocks
+    # are short; a topological interval of 512 flocks is long (docs/MODEL.md,
+    # "Threads"; `make bench`'s under-load rows).
     from flock_env import _measure
 
-    assert _kernels.region_work(0, 16, 100, 20) < _kernels.region_work(0, 64, 100, 20) < long
-    assert _kernels.region_work(1, 64, 100, 20) + 64 * 100 * _measure.MEASURE_COST_S < long
-    assert long <= _kernels.region_work(0, 64, 100, 50)
-    assert long <= _kernels.region_work(1, 64, 100, 50)
+    def interval(model: int, B: int) -> float:
+        return _kernels.region_work(model, B, 100, 20) + B * 100 * _measure.MEASURE_COST_S
+
+    assert _kernels.region_work(0, 16, 100, 20) < interval(0, 64) < long
+    assert interval(1, 64) < long
+    assert _kernels.region_work(0, 64, 100, 50) < long
+    assert _kernels.region_work(1, 64, 100, 50) < long
+    assert long <= interval(1, 512)
     monkeypatch.setattr(_threads, "LOAD_AWARE", False)
     assert _threads.free_cpus() == 2  # the other processes ignored
 
