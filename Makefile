@@ -39,8 +39,8 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
-# Every row of docs/PERFORMANCE.md's speed table in one run (about 35 minutes on a
-# quiet 2-core machine, most of it `reproduce all --trials 1000`); bench-quick is
+# Every row of docs/PERFORMANCE.md's speed table in one run (17-33 minutes on a
+# 2-core machine, by the host's phase; most of it `reproduce all --trials 1000`); bench-quick is
 # a smoke run of the same rows without the GA and reproduce timings.
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.all --reproduce
