@@ -305,7 +305,7 @@ def knn_flock(P: np.ndarray, k: int, d2: np.ndarray, idx: np.ndarray, use_grid: 
     start = np.empty(max_cells(N) + 1, dtype=np.int64)
     order = np.empty(N, dtype=np.int64)
     if use_grid == 1 or (use_grid < 0 and N >= GRID_MIN_N):
-        build(x, y, z, knn_cell_side(x, y, z, k), geom, start, order)
+        build(x, y, z, knn_cell_side(x, y, z, k, _KNN_PER_CELL), geom, start, order)
     else:
         build(x, y, z, np.inf, geom, start, order)  # one cell: all pairs
     qx = np.empty(N)

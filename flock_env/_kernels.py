@@ -1121,7 +1121,7 @@ def _topological_gathers(
         nn[b, i] = topd[0, ii]
         if seq:
             # In the sequential scheme each agent is updated before the next one's sums.
-            _topological_velocities(W, 1, float(n_c), eta)
+            _topological_velocities(W, np.int64(1), float(n_c), eta)  # int64: one version
             S[dst, 3, b, i] = W[0, 0]
             S[dst, 4, b, i] = W[1, 0]
             S[dst, 5, b, i] = W[2, 0]
@@ -1447,7 +1447,9 @@ def _min_nn2(
     x = S[src, 0, b]
     y = S[src, 1, b]
     z = S[src, 2, b]
-    _grid.build(x, y, z, _grid.knn_cell_side(x, y, z, 1), geom[b], start[b], order[b])
+    # Every argument typed as in _prepare's call: one compiled knn_cell_side.
+    h = _grid.knn_cell_side(x, y, z, np.int64(1), _grid._KNN_PER_CELL)
+    _grid.build(x, y, z, h, geom[b], start[b], order[b])
     topd = tops[t, 0]
     topj = tops[t, 1]
     qs = rows[t]  # (2, N) scratch: two of the sorted coordinates
@@ -1497,9 +1499,10 @@ def _advance_flock(
         _prepare(S, src, b, sp, com, opt, prm, geom, start, order, Q, pos)
         row, c = _plan_row(ids, cnt, b, f, opt, order)
         _begin(S, src, b, opt, c)
+        # np.int64(0), not 0: a literal would compile another _frame (see _run_serial).
         _frame(
-            S, src, sp, com, J, r0, b, 0, c, opt, prm, nn, rows, tops, t, cbrt, geom, start,
-            order, Q, pos, row, gat,
+            S, src, sp, com, J, r0, b, np.int64(0), c, opt, prm, nn, rows, tops, t, cbrt, geom,
+            start, order, Q, pos, row, gat,
         )  # fmt: skip
         _finish(S, src, b, f, c, opt, geom, nn, min_nn, radius, rows, tops, t, start, order)
     if n_frames > 0:
@@ -1605,9 +1608,12 @@ def _run_serial(
 ) -> None:
     """Driver "serial": one thread, flock after flock."""
     for b in range(S.shape[2]):
+        # The slot as np.int64(0): a literal 0 is typed Literal[int](0), and numba
+        # would compile a second _advance_flock, _frame, _finish and _min_nn2 for it
+        # (about 20 s of compilation on a cold cache) beside the parallel drivers'.
         _advance_flock(
-            S, J, r0, opt, prm, b, 0, n_frames, min_nn, radius, sp, com, nn, rows, tops, cbrt,
-            geom, start, order, Q, pos, ids, cnt, gat,
+            S, J, r0, opt, prm, b, np.int64(0), n_frames, min_nn, radius, sp, com, nn, rows,
+            tops, cbrt, geom, start, order, Q, pos, ids, cnt, gat,
         )  # fmt: skip
         _output_flock(S, n_frames, b, Xo, Vo, mq, mo)
 
@@ -1673,11 +1679,14 @@ def _run_by_agent(
                 )  # fmt: skip
         for b in range(B):
             c = _plan_row(ids, cnt, b, f, opt, order)[1]
-            _finish(S, src, b, f, c, opt, geom, nn, min_nn, radius, rows, tops, 0, start, order)
+            _finish(
+                S, src, b, f, c, opt, geom, nn, min_nn, radius, rows, tops, np.int64(0), start,
+                order,
+            )  # fmt: skip
     if n_frames > 0:
         last = n_frames % 2
         for b in range(B):
-            m = _min_nn2(S, last, b, opt, rows, tops, 0, geom, start, order)
+            m = _min_nn2(S, last, b, opt, rows, tops, np.int64(0), geom, start, order)
             min_nn[b, n_frames - 1] = math.sqrt(m)
     for b in range(B):
         _output_flock(S, n_frames, b, Xo, Vo, mq, mo)

@@ -469,7 +469,7 @@ def _search(
     if k <= 0:
         return
     if not only_members:
-        _grid.knn_flock(x, k, nb_d2, nb_i, 1)
+        _grid.knn_flock(x, k, nb_d2, nb_i, np.int64(1))
         return
     # sphere_only: the members alone, as a compact flock (ascending indices, so
     # ties still go to the lower original index).
@@ -483,7 +483,7 @@ def _search(
         sub[q] = x[members[q]]
     d2 = np.empty((M, kk))
     ix = np.empty((M, kk), dtype=np.int64)
-    _grid.knn_flock(sub, kk, d2, ix, 1)
+    _grid.knn_flock(sub, kk, d2, ix, np.int64(1))
     for q in range(M):
         for n in range(kk):
             nb_d2[members[q], n] = d2[q, n]
@@ -589,7 +589,7 @@ def _sphere_on_neighbours(
             if j >= 0:
                 nb_d2[i, q] = _grid.sq_dist(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2])
     hull_d = np.zeros(N)  # read only by the hanisch border
-    _gamma_ranks(x, v, orders, 1, n_member, member, hull_d, nb_d2, nb_idx, gamma, axes)
+    _gamma_ranks(x, v, orders, np.int64(1), n_member, member, hull_d, nb_d2, nb_idx, gamma, axes)
 
 
 @njit(cache=True)
@@ -637,7 +637,8 @@ def _flock(
         rows[i] = every or (n_orders > 0 and (border == 0 or border == 3 or member[i]))
     nb_d2 = np.full((N, max(k_full, 1)), np.inf)
     nb_i = np.full((N, max(k_full, 1)), -1, dtype=np.int64)
-    _search(x, rows, k_full, member, False, R, nb_d2, nb_i, count_R, use_grid)
+    # np.bool_, not a bool literal: one compiled _search and _neighbours for both calls.
+    _search(x, rows, k_full, member, np.bool_(False), R, nb_d2, nb_i, count_R, use_grid)
     for i in range(N):
         for n in range(min(n_keep, k_full)):
             dist[i, n] = math.sqrt(nb_d2[i, n])
@@ -647,7 +648,9 @@ def _flock(
         if border == 2 and k_gamma > 0:
             src_d2 = np.full((N, k_gamma), np.inf)
             src_i = np.full((N, k_gamma), -1, dtype=np.int64)
-            _search(x, member, k_gamma, member, True, 0.0, src_d2, src_i, count_R, use_grid)
+            _search(
+                x, member, k_gamma, member, np.bool_(True), 0.0, src_d2, src_i, count_R, use_grid
+            )  # fmt: skip
         centres = member if border != 0 else rows
         _gamma_ranks(x, v, orders, border, n_member, centres, hull_d, src_d2, src_i, gamma, axes)
     if want_nn:

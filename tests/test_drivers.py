@@ -112,6 +112,55 @@ def test_grid_drivers_agree_bit_for_bit() -> None:
                 np.testing.assert_array_equal(a, b)
 
 
+def test_no_compiled_callee_gets_a_bare_int_or_bool_constant() -> None:
+    """Constant arguments to compiled callees are np.int64(0), np.bool_(False) (docs/MODEL.md).
+
+    numba types a bare 0 or False passed to a compiled (not inlined) function as
+    a literal and compiles another version of the callee for it beside the one
+    for int64 or bool (until session 16 a second `_advance_flock`, `_frame`,
+    `_finish`, `_min_nn2`, `_search`, `_neighbours`, about 80 s more of a cold
+    compilation): more compilation, and a version that may round differently
+    from the other drivers'. A check of the source, since callees loaded from
+    numba's cache list no signatures.
+    """
+    import ast
+    import inspect
+    import textwrap
+
+    import numba
+
+    from flock_env import _grid, _kernels, _measure
+
+    modules = {"_kernels": _kernels, "_measure": _measure, "_grid": _grid}
+
+    def compiled(mod: object, name: str) -> bool:
+        fn = getattr(mod, name, None)
+        return isinstance(fn, numba.core.registry.CPUDispatcher) and (
+            fn.targetoptions.get("inline", "never") != "always"
+        )
+
+    bad = []
+    for mod_name, mod in modules.items():
+        for name, fn in vars(mod).items():
+            if not isinstance(fn, numba.core.registry.CPUDispatcher):
+                continue
+            tree = ast.parse(textwrap.dedent(inspect.getsource(fn.py_func)))
+            for call in ast.walk(tree):
+                if not isinstance(call, ast.Call):
+                    continue
+                f = call.func
+                if isinstance(f, ast.Name):
+                    target = compiled(mod, f.id)
+                elif isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name):
+                    target = f.value.id in modules and compiled(modules[f.value.id], f.attr)
+                else:
+                    target = False
+                for arg in call.args if target else []:
+                    if isinstance(arg, ast.Constant) and isinstance(arg.value, (bool, int)):
+                        bad.append(f"{mod_name}.{name}: {ast.unparse(call)[:80]}")
+    assert not bad, bad
+
+
 def test_unknown_search_raises() -> None:
     p = MetricParams(n_agents=10)
     X, V = initial_state(p, 1, np.random.default_rng(0))
