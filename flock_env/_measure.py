@@ -800,6 +800,15 @@ def outputs(
     )
 
 
+def _writable(a: np.ndarray) -> np.ndarray:
+    """a, or a copy if it is read-only.
+
+    numba types a read-only array as another type and would compile every
+    measurement function a second time for it (tens of seconds on a cold cache).
+    """
+    return a if a.flags.writeable else a.copy()
+
+
 def snapshot(
     X: np.ndarray,
     V: np.ndarray,
@@ -833,8 +842,9 @@ def snapshot(
         unless want_nn; rows STAT_*).
     """
     B, N, _ = X.shape
+    X, V, orders = _writable(X), _writable(V), _writable(orders)
     gamma, axes, dist, idx, count_R, stats = outputs(B, N, orders.shape[0], n_keep)
-    hull = np.zeros((B, N)) if hull_d is None else hull_d
+    hull = np.zeros((B, N)) if hull_d is None else _writable(hull_d)
     args = (X, V, orders, border, hull, n_keep, want_nn, R, gamma, axes, dist, idx, count_R, stats,
             use_grid)  # fmt: skip
     _by_flock(_snapshot_serial, _snapshot_parallel, B, N, args)
@@ -857,6 +867,7 @@ def sphere_on_neighbours(
         gamma (B, m), axes (B, m, 3): those `snapshot` gives with border 1.
     """
     B, N, _ = X.shape
+    X, V, idx, orders = _writable(X), _writable(V), _writable(idx), _writable(orders)
     gamma, axes = np.empty((B, orders.shape[0])), np.empty((B, orders.shape[0], 3))
     _by_flock(_sphere_serial, _sphere_parallel, B, N, (X, V, idx, orders, gamma, axes))
     return gamma, axes
@@ -865,26 +876,26 @@ def sphere_on_neighbours(
 def polarization(V: np.ndarray) -> np.ndarray:
     """(B,) polarisation of checked C-contiguous velocities (B, N, 3)."""
     out = np.empty(V.shape[0])
-    _polarization_batch(V, out)
+    _polarization_batch(_writable(V), out)
     return out
 
 
 def radius(X: np.ndarray) -> np.ndarray:
     """(B,) flock radius in m of checked C-contiguous positions (B, N, 3)."""
     out = np.empty(X.shape[0])
-    _radius_batch(X, out)
+    _radius_batch(_writable(X), out)
     return out
 
 
 def semi_axes(X: np.ndarray) -> np.ndarray:
     """(B, 3) ascending semi-axes in m of checked C-contiguous positions (B, N, 3)."""
     out = np.empty((X.shape[0], 3))
-    _semi_axes_batch(X, out)
+    _semi_axes_batch(_writable(X), out)
     return out
 
 
 def sphere_mask(X: np.ndarray) -> np.ndarray:
     """(B, N) sphere-extraction centres of checked C-contiguous positions (B, N, 3)."""
     out = np.empty(X.shape[:2], dtype=np.bool_)
-    _sphere_batch(X, out)
+    _sphere_batch(_writable(X), out)
     return out

@@ -777,3 +777,33 @@ def test_closed_form_axis_agrees_with_eigh_and_declines_near_equal_eigenvalues()
     q = Rotation.from_rotvec([0.3, -0.2, 0.9]).as_matrix()
     a = q @ np.diag([0.25, 0.25, 0.5]) @ q.T
     assert not _measure._smallest_eigvec(a[0, 0], a[0, 1], a[0, 2], a[1, 1], a[1, 2], a[2, 2], out)
+
+
+def test_a_read_only_state_is_measured_without_another_compiled_version() -> None:
+    """Read-only inputs (the envs' positions) give the same values and no read-only version.
+
+    numba types a read-only array as another type: without the copy in
+    `_measure`'s wrappers, each first measurement of a read-only state compiled
+    the whole measurement again (about 40 s on a cold cache).
+    """
+    from numba import types
+
+    from flock_env import MetricParams, _measure
+    from flock_env.dynamics import initial_state, simulate
+
+    p = MetricParams(n_agents=12)
+    X0, V0 = initial_state(p, 2, np.random.default_rng(3))
+    run = simulate(X0, V0, np.ones((2, 3)), p, 5)
+    X, V = np.ascontiguousarray(run.X), np.ascontiguousarray(run.V)
+    orders = np.array([1, 2], dtype=np.int64)
+    want = _measure.snapshot(X, V, orders, n_keep=2, want_nn=True)
+    Xr, Vr = X.copy(), V.copy()
+    Xr.flags.writeable = False
+    Vr.flags.writeable = False
+    got = _measure.snapshot(Xr, Vr, orders, n_keep=2, want_nn=True)
+    for a, b in zip(want, got, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(_measure.radius(Xr), _measure.radius(X))
+    for fn in (_measure._snapshot_serial, _measure._radius_batch):
+        for sig in fn.signatures:
+            assert all(a.mutable for a in sig if isinstance(a, types.Array)), sig
