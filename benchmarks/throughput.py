@@ -197,7 +197,10 @@ def _under_load_table(quick: bool, repeats: int) -> None:
         f"2. Under load: two busy processes started; default settings ({threads} numba "
         "threads, auto driver, load rule) vs one thread, B = 64 unless named, N = 100"
     )
-    header = f"{'what':<32}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}"
+    # ratio: of the best rates; median: of the median rates, which shows the
+    # spread (one call of ours can take 2-3x another identical one, by where
+    # the scheduler puts our thread among the busy processes).
+    header = f"{'what':<32}{'default /s':>12}{'1 thread /s':>13}{'ratio':>8}{'median':>8}"
     print(header)
     print("-" * len(header))
     ctx = mp.get_context("spawn")
@@ -211,33 +214,38 @@ def _under_load_table(quick: bool, repeats: int) -> None:
         time.sleep(1.0)
         frames = 20 if quick else 50
         intervals = 2 if quick else 5
-        rounds = 2 if quick else 3
+        # One timing per turn, default and one thread alternated, best of
+        # `rounds` each: the scheduler's placement of our thread among the busy
+        # processes lasts about as long as a few timings, and in blocks of
+        # `repeats` timings one column could see a phase the other did not.
+        rounds = (2 if quick else 3) * repeats
         rows: list[tuple[str, Callable[[], float], float]] = []
         for model in MODELS:
             p = _params(model, 100)
-            rows.append((f"{model} kernel fr/s", partial(_package_time, p, 64, frames, repeats),
+            rows.append((f"{model} kernel fr/s", partial(_package_time, p, 64, frames, 1),
                          64 * frames))  # fmt: skip
-        rows.append(("measurement flocks/s", partial(_measure_time, 64, repeats), 64))
+        rows.append(("measurement flocks/s", partial(_measure_time, 64, 1), 64))
         p = _params("metric", 100)  # a vector env's step: short, so one thread under load
-        rows.append(("metric B=16 x 20 frames fr/s", partial(_package_time, p, 16, 20, repeats),
+        rows.append(("metric B=16 x 20 frames fr/s", partial(_package_time, p, 16, 20, 1),
                      16 * 20))  # fmt: skip
         for model in MODELS:
             rows.append((f"{model} interval fr/s", partial(_interval_time, model, 64, intervals,
-                         repeats), 64 * 20 * intervals))  # fmt: skip
+                         1), 64 * 20 * intervals))  # fmt: skip
         # A long region (about 0.2 s of one-thread work): two threads even under load.
         rows.append(("topological B=512 x 2 int. fr/s", partial(_interval_time, "topological",
-                     512, 2, repeats), 512 * 20 * 2))  # fmt: skip
+                     512, 2, 1), 512 * 20 * 2))  # fmt: skip
         for name, timed, work in rows:
-            best = {"default": np.inf, "one": np.inf}
+            times: dict[str, list[float]] = {"default": [], "one": []}
             for _ in range(rounds):  # interleaved, so both see the same load
-                best["default"] = min(best["default"], timed())
+                times["default"].append(timed())
                 numba.set_num_threads(1)
                 try:
-                    best["one"] = min(best["one"], timed())
+                    times["one"].append(timed())
                 finally:
                     numba.set_num_threads(threads)
-            r_def, r_one = work / best["default"], work / best["one"]
-            print(f"{name:<32}{r_def:>12,.0f}{r_one:>13,.0f}{r_def / r_one:>8.2f}")
+            r_def, r_one = work / min(times["default"]), work / min(times["one"])
+            med = float(np.median(times["one"]) / np.median(times["default"]))
+            print(f"{name:<32}{r_def:>12,.0f}{r_one:>13,.0f}{r_def / r_one:>8.2f}{med:>8.2f}")
         print(
             f"(the load rule saw {_threads.other_load():.1f} runnable tasks of other processes: "
             f"{_threads.free_cpus()} free CPU(s) of {_threads.usable_cpus()})"
