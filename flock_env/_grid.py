@@ -271,10 +271,12 @@ def sort_by_cell(v: np.ndarray, order: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def knn_cell_side(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray, k: int, per_cell: float = _KNN_PER_CELL
-) -> float:
-    """Cell side in m for a k-NN grid: about per_cell x k / 6 agents per cell."""
+def knn_cell_side(x: np.ndarray, y: np.ndarray, z: np.ndarray, k: int, per_cell: float) -> float:
+    """Cell side in m for a k-NN grid: about per_cell x k / 6 agents per cell.
+
+    per_cell has no default: an omitted argument is another numba type, and
+    would compile another version (`_KNN_PER_CELL` is the k-NN grid's value).
+    """
     N = x.shape[0]
     vol = max(x.max() - x.min(), 1e-9) * max(y.max() - y.min(), 1e-9)
     vol *= max(z.max() - z.min(), 1e-9)

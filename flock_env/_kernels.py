@@ -1447,7 +1447,6 @@ def _min_nn2(
     x = S[src, 0, b]
     y = S[src, 1, b]
     z = S[src, 2, b]
-    # Every argument typed as in _prepare's call: one compiled knn_cell_side.
     h = _grid.knn_cell_side(x, y, z, np.int64(1), _grid._KNN_PER_CELL)
     _grid.build(x, y, z, h, geom[b], start[b], order[b])
     topd = tops[t, 0]
@@ -1797,8 +1796,8 @@ def run(
         ids, cnt = plan
         if ids.shape != (B, n_frames, N) or cnt.shape != (B, n_frames):
             raise ValueError(f"plan must be ({B}, {n_frames}, {N}) and ({B}, {n_frames})")
-        ids = np.ascontiguousarray(ids, dtype=np.int64)
-        cnt = np.ascontiguousarray(cnt, dtype=np.int64)
+        ids = _measure._writable(np.ascontiguousarray(ids, dtype=np.int64))
+        cnt = _measure._writable(np.ascontiguousarray(cnt, dtype=np.int64))
         if n_frames == 0:  # keep the arrays indexable
             ids = np.zeros((1, 1, N), dtype=np.int64)
             cnt = np.zeros((1, 1), dtype=np.int64)
@@ -1838,7 +1837,7 @@ def run(
     prm = np.array([R, R0, eta], dtype=np.float64)
     Bg, Ng = (B, N) if grid else (1, 1)
     args = (
-        S, J, r0, opt, prm, n_frames, min_nn, radius,
+        S, _measure._writable(J), _measure._writable(r0), opt, prm, n_frames, min_nn, radius,
         np.empty((B, N)), np.empty((B, 3)), np.empty((B, N)), np.empty((slots, 2, N)),
         np.empty((slots, 2, k, N)), _cube_roots(k), np.empty((Bg, 7)),
         np.empty((Bg, _grid.max_cells(Ng) + 1), dtype=np.int64),
@@ -1853,7 +1852,8 @@ def run(
     else:
         if measure.border == _measure.BORDER_CODES["hanisch"]:
             raise ValueError("the hanisch border cannot be measured inside the kernel")
-        mq = (np.ascontiguousarray(measure.orders, dtype=np.int64), int(measure.border),
+        mq = (_measure._writable(np.ascontiguousarray(measure.orders, dtype=np.int64)),
+              int(measure.border),
               np.zeros((1, N)), int(measure.n_keep), bool(measure.want_nn), float(measure.R),
               int(measure.use_grid), True)  # fmt: skip
         mo = _measure.outputs(B, N, mq[0].shape[0], mq[3])

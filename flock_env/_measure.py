@@ -804,7 +804,8 @@ def _writable(a: np.ndarray) -> np.ndarray:
     """a, or a copy if it is read-only.
 
     numba types a read-only array as another type and would compile every
-    measurement function a second time for it (tens of seconds on a cold cache).
+    function it reaches a second time (tens of seconds on a cold cache): the
+    measurement wrappers here and `_kernels.run` pass their inputs through this.
     """
     return a if a.flags.writeable else a.copy()
 

@@ -788,7 +788,7 @@ def test_a_read_only_state_is_measured_without_another_compiled_version() -> Non
     """
     from numba import types
 
-    from flock_env import MetricParams, _measure
+    from flock_env import MetricParams, _kernels, _measure
     from flock_env.dynamics import initial_state, simulate
 
     p = MetricParams(n_agents=12)
@@ -804,6 +804,13 @@ def test_a_read_only_state_is_measured_without_another_compiled_version() -> Non
     for a, b in zip(want, got, strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(_measure.radius(Xr), _measure.radius(X))
-    for fn in (_measure._snapshot_serial, _measure._radius_batch):
+    # The frame kernel's inputs too: read-only per-agent weights (which the checks
+    # pass on without a copy; so are r0 and a plan) are copied.
+    Jr = np.ones((2, 12, 3))
+    Jr.flags.writeable = False
+    moved = simulate(X0, V0, Jr, p, 5)
+    np.testing.assert_array_equal(moved.X, run.X)
+    drivers = (_kernels._run_serial, _kernels._run_by_flock, _kernels._run_by_agent)
+    for fn in (_measure._snapshot_serial, _measure._radius_batch, *drivers):
         for sig in fn.signatures:
             assert all(a.mutable for a in sig if isinstance(a, types.Array)), sig
